@@ -1,0 +1,290 @@
+"""Validated configuration of a pantodyn model.
+
+Every quantity is in SI units; the unit of each field is the bracketed prefix of its
+description (``[N]``, ``[kg/m]``, ...).  Heights use z up, measured from the contact
+wire's design height at the supports (z = 0 there); x runs along the line from the
+first support.
+
+The schema is the single source of truth for what a config may contain: the loader,
+``pantodyn show`` (which prints units from these descriptions) and the presets all
+go through it.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class Meta(_Section):
+    """What the model is and where it comes from."""
+
+    name: str = Field("custom", description="short name of the model")
+    description: str = Field("", description="one-line description")
+    source: str = Field("", description="where the model's data come from")
+
+
+class Presag(_Section):
+    """Design pre-sag of the contact wire in each span (a parabola below z = 0)."""
+
+    kind: Literal["none", "parabolic"] = Field(
+        "none", description="'none' (flat contact wire) or 'parabolic'"
+    )
+    midspan: float = Field(
+        0.0, ge=0, description="[m] pre-sag at the middle of the span (downward, >= 0)"
+    )
+    between: Literal["supports", "end-droppers"] = Field(
+        "supports",
+        description="parabola runs between the two 'supports' or the first and last dropper "
+        "('end-droppers'; flat outside)",
+    )
+
+
+class Line(_Section):
+    """Geometry of the line: spans, system height, droppers."""
+
+    spans: int = Field(10, ge=1, le=1000, description="[-] number of spans")
+    span_length: float | list[PositiveFloat] = Field(
+        55.0,
+        description="[m] span length: one value for every span, or one value per span",
+    )
+    system_height: PositiveFloat = Field(
+        1.2, description="[m] messenger height above the contact wire at the supports"
+    )
+    dropper_positions: list[float] = Field(
+        default_factory=lambda: [4.5 + 5.75 * k for k in range(9)],
+        description="[m] dropper positions from the span's first support, the same in every span",
+    )
+    presag: Presag = Field(default_factory=Presag)
+
+    @field_validator("span_length")
+    @classmethod
+    def _span_positive(cls, v):
+        if isinstance(v, float | int) and v <= 0:
+            raise ValueError("must be > 0")
+        return v
+
+    @model_validator(mode="after")
+    def _check_geometry(self):
+        lengths = self.span_lengths
+        if isinstance(self.span_length, list) and len(self.span_length) != self.spans:
+            raise ValueError(
+                f"line.span_length has {len(self.span_length)} values but line.spans = "
+                f"{self.spans}: give one value, or one per span"
+            )
+        pos = self.dropper_positions
+        if any(b <= a for a, b in zip(pos, pos[1:], strict=False)):
+            raise ValueError(
+                f"line.dropper_positions = {pos}: must be strictly increasing"
+            )
+        shortest = min(lengths)
+        if pos and (pos[0] <= 0 or pos[-1] >= shortest):
+            raise ValueError(
+                f"line.dropper_positions = {pos}: must lie strictly inside the shortest span "
+                f"(0, {shortest:g}) m"
+            )
+        if self.presag.kind == "parabolic" and self.presag.between == "end-droppers":
+            if len(pos) < 2:
+                raise ValueError(
+                    "line.presag.between = 'end-droppers' needs at least two droppers per span"
+                )
+        return self
+
+    @property
+    def span_lengths(self) -> list[float]:
+        """[m] length of each span."""
+        if isinstance(self.span_length, list):
+            return [float(s) for s in self.span_length]
+        return [float(self.span_length)] * self.spans
+
+
+class Wire(_Section):
+    """A tensioned wire (messenger or contact wire) as an Euler-Bernoulli beam."""
+
+    tension: PositiveFloat = Field(description="[N] axial tension")
+    linear_mass: PositiveFloat = Field(description="[kg/m] mass per unit length")
+    bending_stiffness: float = Field(
+        description="[N*m^2] bending stiffness EI (>= 0; > 0 needed by displacement-compatibility contact)",
+        ge=0,
+    )
+
+
+class Droppers(_Section):
+    """Droppers: springs, stiff in tension, nearly slack in compression."""
+
+    tension_stiffness: PositiveFloat | None = Field(
+        None, description="[N/m] stiffness in tension (give this or axial_rigidity)"
+    )
+    axial_rigidity: PositiveFloat | None = Field(
+        None, description="[N] EA; stiffness in tension is EA / unstretched length"
+    )
+    compression_ratio: float = Field(
+        0.0, ge=0, le=1, description="[-] stiffness in compression / stiffness in tension"
+    )
+    linear_mass: float = Field(0.117, ge=0, description="[kg/m] dropper mass per unit length")
+    clamp_mass_messenger: float = Field(0.0, ge=0, description="[kg] clamp mass on the messenger")
+    clamp_mass_contact_wire: float = Field(
+        0.0, ge=0, description="[kg] clamp mass on the contact wire"
+    )
+
+    @model_validator(mode="after")
+    def _one_stiffness(self):
+        if (self.tension_stiffness is None) == (self.axial_rigidity is None):
+            raise ValueError(
+                "droppers: give exactly one of tension_stiffness [N/m] or axial_rigidity [N]"
+            )
+        return self
+
+
+class Supports(_Section):
+    """Messenger supports at the masts."""
+
+    kind: Literal["spring", "fixed"] = Field(
+        "spring", description="'spring' (vertical spring) or 'fixed' (no vertical motion)"
+    )
+    stiffness: PositiveFloat = Field(
+        5.0e4, description="[N/m] vertical stiffness of a messenger support (kind = 'spring')"
+    )
+    mass: float = Field(0.0, ge=0, description="[kg] mass lumped at the messenger support point")
+
+
+class SteadyArms(_Section):
+    """Steady arms at the masts, acting on the contact wire."""
+
+    mode: Literal["preloaded", "free"] = Field(
+        "preloaded",
+        description="'preloaded': holds the contact wire at its design height at the mast; "
+        "'free': hangs on the wire, carrying no static load",
+    )
+    mass: float = Field(1.0, ge=0, description="[kg] steady-arm mass lumped on the contact wire")
+    stiffness: float = Field(
+        0.0, ge=0, description="[N/m] vertical stiffness of the steady arm (to ground)"
+    )
+
+
+class Ends(_Section):
+    """How the wires end beyond the first and last support."""
+
+    condition: Literal["pinned", "clamped"] = Field(
+        "pinned",
+        description="at the anchor points both wires are 'pinned' (no vertical motion) or "
+        "'clamped' (no vertical motion, no rotation)",
+    )
+    extension: float = Field(
+        0.0,
+        ge=0,
+        description="[m] wire length beyond the end supports up to the anchor points "
+        "(0: anchored at the end supports)",
+    )
+
+
+class Damping(_Section):
+    """Structural damping of the catenary."""
+
+    kind: Literal["rayleigh", "modal", "viscous"] = Field(
+        "rayleigh",
+        description="'rayleigh' (C = alpha*M + beta*K), 'modal' (one ratio for every mode) or "
+        "'viscous' (distributed dashpots on each wire)",
+    )
+    alpha: float = Field(0.0, ge=0, description="[1/s] mass-proportional Rayleigh coefficient")
+    beta: float = Field(0.0, ge=0, description="[s] stiffness-proportional Rayleigh coefficient")
+    ratio: float = Field(0.0, ge=0, lt=1, description="[-] modal damping ratio (kind = 'modal')")
+    messenger_viscous: float = Field(
+        0.0, ge=0, description="[N*s/m^2] distributed viscous damping on the messenger"
+    )
+    contact_wire_viscous: float = Field(
+        0.0, ge=0, description="[N*s/m^2] distributed viscous damping on the contact wire"
+    )
+
+
+class Mesh(_Section):
+    """Finite-element discretisation."""
+
+    element_length: float = Field(
+        0.5, gt=0, le=10, description="[m] largest beam element length"
+    )
+
+
+class Pantograph(_Section):
+    """Lumped-mass pantograph: a chain of masses, head first, the last one tied to the car."""
+
+    masses: list[PositiveFloat] = Field(
+        default_factory=lambda: [7.2, 15.0],
+        description="[kg] masses from the head (first) down to the frame (last)",
+    )
+    stiffness: list[float] = Field(
+        default_factory=lambda: [4200.0, 50.0],
+        description="[N/m] spring between mass i and i+1; the last one ties the lowest mass to the car",
+    )
+    damping: list[float] = Field(
+        default_factory=lambda: [10.0, 90.0],
+        description="[N*s/m] dashpot between mass i and i+1; the last one to the car",
+    )
+    static_uplift_force: float = Field(
+        120.0, gt=0, description="[N] static uplift force"
+    )
+    uplift_mass: int = Field(
+        -1, description="[-] index of the mass the uplift force acts on (-1: the lowest)"
+    )
+
+    @model_validator(mode="after")
+    def _lengths(self):
+        n = len(self.masses)
+        if n < 1:
+            raise ValueError("pantograph.masses: give at least one mass")
+        for name in ("stiffness", "damping"):
+            vals = getattr(self, name)
+            if len(vals) != n:
+                raise ValueError(
+                    f"pantograph.{name} has {len(vals)} values: needs {n}, one per mass"
+                )
+            if any(v < 0 for v in vals):
+                raise ValueError(f"pantograph.{name} = {vals}: values must be >= 0")
+        if not -n <= self.uplift_mass < n:
+            raise ValueError(
+                f"pantograph.uplift_mass = {self.uplift_mass}: must be in [{-n}, {n - 1}]"
+            )
+        return self
+
+
+class SourceNote(_Section):
+    """Where one config value comes from and how sure it is."""
+
+    source: str
+    confidence: Literal["confirmed", "agreed", "provisional", "stand-in", "choice"] = Field(
+        description="'confirmed' (two independent sources), 'agreed' (sources we saw agree), "
+        "'provisional' (sources disagree or unverified), 'stand-in' (not given; a documented "
+        "assumption), 'choice' (a modelling choice of pantodyn's)"
+    )
+    note: str = ""
+
+
+class ModelConfig(_Section):
+    """A whole pantodyn model: the catenary, its discretisation and the pantograph."""
+
+    meta: Meta = Field(default_factory=Meta)
+    line: Line = Field(default_factory=Line)
+    messenger: Wire = Field(
+        default_factory=lambda: Wire(tension=16000.0, linear_mass=1.08, bending_stiffness=131.7)
+    )
+    contact_wire: Wire = Field(
+        default_factory=lambda: Wire(tension=22000.0, linear_mass=1.35, bending_stiffness=195.0)
+    )
+    droppers: Droppers = Field(default_factory=lambda: Droppers(axial_rigidity=2.0e5))
+    supports: Supports = Field(default_factory=Supports)
+    steady_arms: SteadyArms = Field(default_factory=SteadyArms)
+    ends: Ends = Field(default_factory=Ends)
+    damping: Damping = Field(default_factory=Damping)
+    mesh: Mesh = Field(default_factory=Mesh)
+    pantograph: Pantograph = Field(default_factory=Pantograph)
+    sources: dict[str, SourceNote] = Field(
+        default_factory=dict,
+        description="source and confidence of each value, keyed by its dotted name",
+    )

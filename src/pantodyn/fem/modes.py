@@ -1,0 +1,159 @@
+r"""Natural modes of the catenary linearised about its static state (all droppers taut).
+
+Solves ``K phi = omega^2 M phi`` on the free DOFs with a sparse shift-invert Lanczos
+eigensolver (ARPACK via :func:`scipy.sparse.linalg.eigsh`), mass-normalised so that
+``Phi^T M Phi = I``. :func:`wire_field` evaluates any field (a mode, the static shape) with
+the element's own Hermite shape functions, so slopes and curvatures are consistent with the FE
+model, as the moving contact point needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from . import beam
+from .assembly import DOF_PER_NODE, WIRE_OFFSET, Mesh
+from .model import Catenary
+
+
+@dataclass(frozen=True)
+class ModeSet:
+    """Mass-normalised modes.
+
+    Attributes
+    ----------
+    omega : (n_modes,) [rad/s] — circular natural frequencies, ascending
+    vectors : (n_dof, n_modes) — full-length mode shapes (zero at constrained DOFs)
+    mesh : Mesh — the mesh the vectors live on
+    """
+
+    omega: np.ndarray
+    vectors: np.ndarray
+    mesh: Mesh
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """[Hz] natural frequencies."""
+        return self.omega / (2.0 * np.pi)
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.omega)
+
+    def contact_wire_at(self, x):
+        """Contact-wire modal displacement and its x-derivatives at position(s) x [m].
+
+        Returns
+        -------
+        phi, dphi, ddphi : arrays (n_modes,) for scalar x, else (len(x), n_modes)
+            [m/m_q], [1/m_q], [1/(m*m_q)] per unit modal coordinate.
+        """
+        return wire_field(self.mesh, self.vectors, "contact_wire", x)
+
+    def messenger_at(self, x):
+        """Messenger modal displacement and its x-derivatives at x (as contact_wire_at)."""
+        return wire_field(self.mesh, self.vectors, "messenger", x)
+
+
+def wire_field(mesh: Mesh, vectors: np.ndarray, wire: str, x):
+    """Interpolate full-length DOF vector(s) of one wire at x with Hermite shape functions.
+
+    Parameters
+    ----------
+    vectors : (n_dof,) or (n_dof, k) array
+    wire : "messenger" or "contact_wire"
+    x : float or array [m], within the mesh
+
+    Returns
+    -------
+    w, dw, ddw : value, slope, curvature; shapes follow ``x`` then the trailing ``k``.
+        At a node, the element to its right is used (the last element at the line's end).
+    """
+    scalar = np.ndim(x) == 0
+    xa = np.atleast_1d(np.asarray(x, dtype=float))
+    if np.any(xa < mesh.x[0] - 1e-9) or np.any(xa > mesh.x[-1] + 1e-9):
+        raise ValueError(f"x outside the line [{mesh.x[0]}, {mesh.x[-1]}] m")
+    e = np.clip(np.searchsorted(mesh.x, xa, side="right") - 1, 0, mesh.n_nodes - 2)
+    h = mesh.x[e + 1] - mesh.x[e]
+    xi = (xa - mesh.x[e]) / h
+    N, dN, ddN = beam.shape_functions(xi, h[:, None])
+    off = WIRE_OFFSET[wire]
+    dofs = np.stack(
+        [DOF_PER_NODE * e + off, DOF_PER_NODE * e + off + 1,
+         DOF_PER_NODE * (e + 1) + off, DOF_PER_NODE * (e + 1) + off + 1],
+        axis=-1,
+    )
+    v = np.asarray(vectors)
+    vals = v[dofs]  # (nx, 4) or (nx, 4, k)
+    if v.ndim == 1:
+        out = [np.einsum("ij,ij->i", S, vals) for S in (N, dN, ddN)]
+    else:
+        out = [np.einsum("ij,ijk->ik", S, vals) for S in (N, dN, ddN)]
+    if scalar:
+        out = [o[0] for o in out]
+    return tuple(out)
+
+
+def _string_mode_estimate(cat: Catenary, max_freq: float) -> int:
+    """Modes below max_freq of the two wires as free strings: 2 L f / c each."""
+    length = cat.geometry.length
+    wires = (cat.messenger, cat.contact_wire)
+    return int(sum(2 * length * max_freq / np.sqrt(w.tension / w.linear_mass) for w in wires))
+
+
+def compute_modes(
+    cat: Catenary,
+    n_modes: int | None = None,
+    max_freq: float | None = None,
+) -> ModeSet:
+    """The lowest ``n_modes`` modes, or all modes below ``max_freq`` [Hz].
+
+    Parameters
+    ----------
+    cat : Catenary
+    n_modes : int, optional
+    max_freq : float, optional
+        [Hz]; the solve grows its request until the highest mode found lies above it.
+    """
+    if (n_modes is None) == (max_freq is None):
+        raise ValueError("compute_modes: give exactly one of n_modes or max_freq")
+    M, K = cat.free_matrices()
+    n_free = M.shape[0]
+    # shift slightly below zero: K is positive definite, so the factorisation is safe and the
+    # lowest modes are the best converged
+    sigma = -1.0
+    if n_modes is not None:
+        if not 1 <= n_modes < n_free:
+            raise ValueError(f"n_modes = {n_modes}: must be in [1, {n_free - 1}]")
+        w2, vec = _eigsh(K, M, n_modes, sigma)
+    else:
+        if max_freq <= 0:
+            raise ValueError(f"max_freq = {max_freq}: must be > 0 Hz")
+        target = (2 * np.pi * max_freq) ** 2
+        k = max(20, int(1.15 * _string_mode_estimate(cat, max_freq)) + 10)
+        while True:
+            k = min(k, n_free - 1)
+            w2, vec = _eigsh(K, M, k, sigma)
+            if w2[-1] > target or k == n_free - 1:
+                break
+            k = int(k * 1.6) + 10
+        keep = w2 <= target
+        w2, vec = w2[keep], vec[:, keep]
+    full = np.zeros((cat.n_dof, len(w2)))
+    full[cat.free] = vec
+    # a consistent sign: the largest contact-wire displacement of each mode is positive
+    cw = full[DOF_PER_NODE * np.arange(cat.mesh.n_nodes) + WIRE_OFFSET["contact_wire"]]
+    idx = np.argmax(np.abs(cw), axis=0)
+    sign = np.sign(cw[idx, np.arange(len(w2))])
+    sign[sign == 0] = 1.0
+    full *= sign
+    return ModeSet(omega=np.sqrt(np.maximum(w2, 0.0)), vectors=full, mesh=cat.mesh)
+
+
+def _eigsh(K, M, k, sigma):
+    w2, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", mode="normal")
+    order = np.argsort(w2)
+    return w2[order], vec[:, order]
