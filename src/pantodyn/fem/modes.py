@@ -79,7 +79,7 @@ def wire_field(mesh: Mesh, vectors: np.ndarray, wire: str, x):
     e = np.clip(np.searchsorted(mesh.x, xa, side="right") - 1, 0, mesh.n_nodes - 2)
     h = mesh.x[e + 1] - mesh.x[e]
     xi = (xa - mesh.x[e]) / h
-    N, dN, ddN = beam.shape_functions(xi, h[:, None])
+    N, dN, ddN = beam.shape_functions(xi, h)
     off = WIRE_OFFSET[wire]
     dofs = np.stack(
         [DOF_PER_NODE * e + off, DOF_PER_NODE * e + off + 1,

@@ -1,0 +1,253 @@
+"""Command-line interface: ``pantodyn presets | show | statics | modes``.
+
+Every command that reads a model takes a preset name or a TOML path, ``--set a.b=value``
+(repeatable) and ``--json``. Bad input gets one line per problem on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+from rich.console import Console
+from rich.table import Table
+
+from . import __version__
+from .config import ConfigError, load_config, preset_names, to_toml
+from .config.loader import read_source
+
+EXIT_BAD_INPUT = 2
+EXIT_FAILED = 1
+EXIT_INTERNAL = 3
+
+
+class UserError(Exception):
+    """A failure to report in one line (not a bug)."""
+
+
+def _console() -> Console:
+    return Console(highlight=False, soft_wrap=False, width=max(100, Console().width))
+
+
+def _add_model_args(p: argparse.ArgumentParser, json_flag: bool = True) -> None:
+    p.add_argument("config", help="preset name (see 'pantodyn presets') or path to a TOML file")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a config value (repeatable), e.g. --set line.spans=5",
+    )
+    if json_flag:
+        p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pantodyn",
+        description="Pantograph-catenary dynamic interaction: catenary model, statics, modes.",
+    )
+    parser.add_argument("--version", action="version", version=f"pantodyn {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("presets", help="list the built-in models with their source")
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+
+    p = sub.add_parser("show", help="print the full resolved config as TOML (units in comments)")
+    _add_model_args(p, json_flag=False)
+
+    p = sub.add_parser("statics", help="dropper lengths and tensions, heights, messenger sag")
+    _add_model_args(p)
+    p.add_argument("--plot", metavar="FILE.png", help="draw both wires and the droppers")
+
+    p = sub.add_parser("modes", help="natural frequencies of the line about its static state")
+    _add_model_args(p)
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--max-freq", type=float, metavar="HZ",
+                       help="all modes below this frequency [Hz] (default 20)")
+    group.add_argument("--n-modes", type=int, metavar="N", help="the lowest N modes")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the first mode shapes")
+    p.add_argument("--plot-count", type=int, default=4, metavar="N",
+                   help="how many mode shapes --plot draws (default 4)")
+    return parser
+
+
+def _print_json(data) -> None:
+    sys.stdout.write(json.dumps(data, indent=2) + "\n")
+
+
+def cmd_presets(args) -> int:
+    rows = []
+    for name in preset_names():
+        data, _ = read_source(name)
+        meta = data.get("meta", {})
+        rows.append({"name": name, "description": meta.get("description", ""),
+                     "source": meta.get("source", "")})
+    if args.json:
+        _print_json(rows)
+        return 0
+    table = Table(title="pantodyn presets", show_lines=True)
+    for col in ("name", "description", "source"):
+        table.add_column(col, overflow="fold")
+    for r in rows:
+        table.add_row(r["name"], r["description"], r["source"])
+    _console().print(table)
+    return 0
+
+
+def cmd_show(args) -> int:
+    cfg = load_config(args.config, args.overrides)
+    sys.stdout.write(to_toml(cfg))
+    return 0
+
+
+def _build(args):
+    from .fem import build_catenary
+
+    cfg = load_config(args.config, args.overrides)
+    t0 = time.perf_counter()
+    cat = build_catenary(cfg)
+    return cfg, cat, time.perf_counter() - t0
+
+
+def cmd_statics(args) -> int:
+    from .summary import statics_summary
+
+    cfg, cat, elapsed = _build(args)
+    summary = statics_summary(cat)
+    summary["config"] = cfg.meta.name
+    summary["time_s"] = elapsed
+    if args.plot:
+        from .plotting import plot_statics
+
+        summary["plot"] = str(plot_statics(cat, args.plot, title=f"{cfg.meta.name}: statics"))
+    if args.json:
+        _print_json(summary)
+        return 0
+    con = _console()
+    m = summary["model"]
+    con.print(
+        f"[bold]{cfg.meta.name}[/]: {m['n_spans']} spans, {m['length_m']:.1f} m, "
+        f"{m['n_droppers']} droppers, {m['n_dof']} DOFs ({m['n_free_dof']} free); "
+        f"z up from the contact wire's design height at the supports"
+    )
+    t = Table(title="Droppers", header_style="bold")
+    for col in ("#", "span", "x [m]", "length to cut [m]", "length [m]", "tension [N]",
+                "contact wire z [mm]", "design z [mm]"):
+        t.add_column(col, justify="right")
+    for d in summary["droppers"]:
+        t.add_row(str(d["index"]), str(d["span"] + 1), f"{d['x_m']:.3f}",
+                  f"{d['unstretched_length_m']:.4f}", f"{d['length_m']:.4f}",
+                  f"{d['tension_n']:.2f}", f"{1e3 * d['contact_wire_z_m']:.2f}",
+                  f"{1e3 * d['design_z_m']:.2f}")
+    con.print(t)
+    t = Table(title="Supports (masts)", header_style="bold")
+    for col in ("#", "x [m]", "contact wire z [mm]", "messenger z [m]", "support force [N]",
+                "steady-arm force [N]"):
+        t.add_column(col, justify="right")
+    for s in summary["supports"]:
+        t.add_row(str(s["index"]), f"{s['x_m']:.2f}", f"{1e3 * s['contact_wire_z_m']:.2f}",
+                  f"{s['messenger_z_m']:.4f}", f"{s['support_force_n']:.1f}",
+                  f"{s['steady_arm_force_n']:.1f}")
+    con.print(t)
+    sags = summary["messenger_sag"]
+    con.print(
+        "Messenger sag per span [m]: "
+        + ", ".join(f"{s['messenger_sag_m']:.4f}" for s in sags)
+    )
+    con.print(
+        f"Largest contact-wire height error (check solve vs design): "
+        f"{summary['max_height_error_m']:.3e} m; relative residual {summary['residual']:.2e} "
+        f"after {summary['iterations']} Newton iteration(s); built in {elapsed:.2f} s"
+    )
+    if args.plot:
+        con.print(f"plot written to {summary['plot']}")
+    return 0
+
+
+def cmd_modes(args) -> int:
+    from .fem.modes import compute_modes
+    from .summary import modes_summary
+
+    cfg, cat, _ = _build(args)
+    if args.n_modes is not None and args.n_modes < 1:
+        raise UserError(f"--n-modes = {args.n_modes}: must be >= 1")
+    if args.max_freq is not None and args.max_freq <= 0:
+        raise UserError(f"--max-freq = {args.max_freq}: must be > 0 Hz")
+    max_freq = None if args.n_modes is not None else (args.max_freq or 20.0)
+    t0 = time.perf_counter()
+    try:
+        modes = compute_modes(cat, n_modes=args.n_modes, max_freq=max_freq)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    elapsed = time.perf_counter() - t0
+    summary = modes_summary(cat, modes)
+    summary["config"] = cfg.meta.name
+    summary["max_freq_hz"] = max_freq
+    summary["time_s"] = elapsed
+    if args.plot:
+        from .plotting import plot_modes
+
+        summary["plot"] = str(plot_modes(cat, modes, args.plot, count=args.plot_count,
+                                         title=f"{cfg.meta.name}: first mode shapes"))
+    if args.json:
+        _print_json(summary)
+        return 0
+    con = _console()
+    what = f"below {max_freq:g} Hz" if max_freq else f"lowest {modes.n_modes}"
+    con.print(f"[bold]{cfg.meta.name}[/]: {modes.n_modes} modes {what} "
+              f"({summary['n_free_dof']} free DOFs, {elapsed:.2f} s)")
+    t = Table(header_style="bold")
+    cols = 6
+    for _ in range(cols):
+        t.add_column("mode", justify="right")
+        t.add_column("f [Hz]", justify="right")
+    f = modes.frequencies_hz
+    for r in range(0, len(f), cols):
+        row = []
+        for k in range(r, min(r + cols, len(f))):
+            row += [str(k + 1), f"{f[k]:.4f}"]
+        row += [""] * (2 * cols - len(row))
+        t.add_row(*row)
+    con.print(t)
+    if args.plot:
+        con.print(f"plot written to {summary['plot']}")
+    return 0
+
+
+COMMANDS = {"presets": cmd_presets, "show": cmd_show, "statics": cmd_statics, "modes": cmd_modes}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .fem.statics import StaticsError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ConfigError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return EXIT_BAD_INPUT
+    except UserError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except StaticsError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return EXIT_FAILED
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+    except Exception as exc:  # a bug: say so in one line; the traceback on request
+        if os.environ.get("PANTODYN_DEBUG"):
+            raise
+        sys.stderr.write(
+            f"internal error: {type(exc).__name__}: {exc} "
+            "(set PANTODYN_DEBUG=1 for the traceback, and please report it)\n"
+        )
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""Figures; the only module that imports matplotlib (with the file-only Agg backend)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .fem.model import Catenary  # noqa: E402
+from .fem.modes import ModeSet, wire_field  # noqa: E402
+
+MESSENGER_COLOR = "tab:blue"
+CONTACT_COLOR = "tab:red"
+DROPPER_COLOR = "0.55"
+
+
+def save_figure(fig, path: str | Path) -> Path:
+    """Write a figure atomically (a temporary file in the same folder, then renamed)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=130, bbox_inches="tight")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        plt.close(fig)
+    return path
+
+
+def _sample_x(cat: Catenary, per_element: int = 4) -> np.ndarray:
+    x = cat.mesh.x
+    fine = np.linspace(0.0, 1.0, per_element, endpoint=False)
+    xs = (x[:-1, None] + np.diff(x)[:, None] * fine[None, :]).ravel()
+    return np.append(xs, x[-1])
+
+
+def plot_statics(cat: Catenary, path: str | Path, title: str = "") -> Path:
+    """Both wires and the droppers in the static state, and the contact-wire height in mm."""
+    geom, mesh, s = cat.geometry, cat.mesh, cat.static
+    H = geom.system_height
+    xs = _sample_x(cat)
+    zm = H + wire_field(mesh, s.u, "messenger", xs)[0]
+    zc = wire_field(mesh, s.u, "contact_wire", xs)[0]
+    fig, (ax1, ax2) = plt.subplots(
+        2, 1, figsize=(12, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]}
+    )
+    xd = geom.dropper_x
+    zmd = H + s.u[mesh.dof("messenger", mesh.dropper_nodes)]
+    zcd = s.u[mesh.dof("contact_wire", mesh.dropper_nodes)]
+    ax1.vlines(xd, zcd, zmd, color=DROPPER_COLOR, lw=0.8, label="droppers")
+    ax1.plot(xs, zm, color=MESSENGER_COLOR, lw=1.4, label="messenger")
+    ax1.plot(xs, zc, color=CONTACT_COLOR, lw=1.4, label="contact wire")
+    ax1.plot(geom.support_x, H + s.u[mesh.dof("messenger", mesh.support_nodes)], "k^", ms=6,
+             label="messenger supports")
+    ax1.set_ylabel("height z above contact wire at supports [m]")
+    ax1.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(title or "Static equilibrium under gravity")
+    ax1.grid(alpha=0.3)
+
+    ax2.plot(xs, 1e3 * zc, color=CONTACT_COLOR, lw=1.4, label="contact wire (static solve)")
+    xdesign = np.linspace(geom.support_x[0], geom.support_x[-1], 4000)
+    ax2.plot(xdesign, 1e3 * geom.design_contact_wire_z(xdesign), "k--", lw=0.9,
+             label="design profile")
+    ax2.plot(xd, 1e3 * zcd, "o", color=CONTACT_COLOR, ms=3, label="at droppers")
+    ax2.set_xlabel("position along the line x [m]")
+    ax2.set_ylabel("contact-wire height [mm]")
+    ax2.text(0.01, 0.05, f"largest height error at droppers/masts: {s.max_height_error:.2e} m",
+             transform=ax2.transAxes, fontsize=8)
+    ax2.legend(loc="lower right", ncol=3, fontsize=8, framealpha=0.9)
+    ax2.grid(alpha=0.3)
+    for ax in (ax1, ax2):
+        for xsup in geom.support_x:
+            ax.axvline(xsup, color="k", lw=0.4, alpha=0.3)
+    return save_figure(fig, path)
+
+
+def plot_modes(cat: Catenary, modes: ModeSet, path: str | Path, count: int = 4,
+               title: str = "") -> Path:
+    """The first ``count`` mode shapes, both wires, one panel each (like the seed's Fig. 7)."""
+    count = max(1, min(count, modes.n_modes))
+    xs = _sample_x(cat)
+    fig, axes = plt.subplots(count, 1, figsize=(12, 1.9 * count + 0.8), sharex=True,
+                             squeeze=False)
+    for k in range(count):
+        ax = axes[k, 0]
+        vec = modes.vectors[:, k]
+        wm = wire_field(cat.mesh, vec, "messenger", xs)[0]
+        wc = wire_field(cat.mesh, vec, "contact_wire", xs)[0]
+        scale = max(np.abs(wm).max(), np.abs(wc).max())
+        ax.plot(xs, wc / scale, color=CONTACT_COLOR, lw=1.6, label="contact wire")
+        ax.plot(xs, wm / scale, color=MESSENGER_COLOR, lw=1.0, ls="--", label="messenger")
+        for xsup in cat.geometry.support_x:
+            ax.axvline(xsup, color="k", lw=0.4, alpha=0.3)
+        ax.set_ylabel("shape [-]")
+        ax.set_title(f"mode {k + 1}: {modes.frequencies_hz[k]:.3f} Hz", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(loc="upper right", ncol=2, fontsize=8)
+    axes[-1, 0].set_xlabel("position along the line x [m] (supports: grey lines)")
+    fig.suptitle(title or "Mode shapes (normalised to the largest displacement)")
+    return save_figure(fig, path)
