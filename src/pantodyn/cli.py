@@ -67,12 +67,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("modes", help="natural frequencies of the line about its static state")
     _add_model_args(p)
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--max-freq", type=float, metavar="HZ",
-                       help="all modes below this frequency [Hz] (default 20)")
+    group.add_argument(
+        "--max-freq",
+        type=float,
+        metavar="HZ",
+        help="all modes below this frequency [Hz] (default 20)",
+    )
     group.add_argument("--n-modes", type=int, metavar="N", help="the lowest N modes")
     p.add_argument("--plot", metavar="FILE.png", help="draw the first mode shapes")
-    p.add_argument("--plot-count", type=int, default=4, metavar="N",
-                   help="how many mode shapes --plot draws (default 4)")
+    p.add_argument(
+        "--plot-count",
+        type=int,
+        default=4,
+        metavar="N",
+        help="how many mode shapes --plot draws (default 4)",
+    )
     return parser
 
 
@@ -85,8 +94,13 @@ def cmd_presets(args) -> int:
     for name in preset_names():
         data, _ = read_source(name)
         meta = data.get("meta", {})
-        rows.append({"name": name, "description": meta.get("description", ""),
-                     "source": meta.get("source", "")})
+        rows.append(
+            {
+                "name": name,
+                "description": meta.get("description", ""),
+                "source": meta.get("source", ""),
+            }
+        )
     if args.json:
         _print_json(rows)
         return 0
@@ -136,28 +150,52 @@ def cmd_statics(args) -> int:
         f"z up from the contact wire's design height at the supports"
     )
     t = Table(title="Droppers", header_style="bold")
-    for col in ("#", "span", "x [m]", "length to cut [m]", "length [m]", "tension [N]",
-                "contact wire z [mm]", "design z [mm]"):
+    for col in (
+        "#",
+        "span",
+        "x [m]",
+        "length to cut [m]",
+        "length [m]",
+        "tension [N]",
+        "contact wire z [mm]",
+        "design z [mm]",
+    ):
         t.add_column(col, justify="right")
     for d in summary["droppers"]:
-        t.add_row(str(d["index"]), str(d["span"] + 1), f"{d['x_m']:.3f}",
-                  f"{d['unstretched_length_m']:.4f}", f"{d['length_m']:.4f}",
-                  f"{d['tension_n']:.2f}", f"{1e3 * d['contact_wire_z_m']:.2f}",
-                  f"{1e3 * d['design_z_m']:.2f}")
+        t.add_row(
+            str(d["index"]),
+            str(d["span"] + 1),
+            f"{d['x_m']:.3f}",
+            f"{d['unstretched_length_m']:.4f}",
+            f"{d['length_m']:.4f}",
+            f"{d['tension_n']:.2f}",
+            f"{1e3 * d['contact_wire_z_m']:.2f}",
+            f"{1e3 * d['design_z_m']:.2f}",
+        )
     con.print(t)
     t = Table(title="Supports (masts)", header_style="bold")
-    for col in ("#", "x [m]", "contact wire z [mm]", "messenger z [m]", "support force [N]",
-                "steady-arm force [N]"):
+    for col in (
+        "#",
+        "x [m]",
+        "contact wire z [mm]",
+        "messenger z [m]",
+        "support force [N]",
+        "steady-arm force [N]",
+    ):
         t.add_column(col, justify="right")
     for s in summary["supports"]:
-        t.add_row(str(s["index"]), f"{s['x_m']:.2f}", f"{1e3 * s['contact_wire_z_m']:.2f}",
-                  f"{s['messenger_z_m']:.4f}", f"{s['support_force_n']:.1f}",
-                  f"{s['steady_arm_force_n']:.1f}")
+        t.add_row(
+            str(s["index"]),
+            f"{s['x_m']:.2f}",
+            f"{1e3 * s['contact_wire_z_m']:.2f}",
+            f"{s['messenger_z_m']:.4f}",
+            f"{s['support_force_n']:.1f}",
+            f"{s['steady_arm_force_n']:.1f}",
+        )
     con.print(t)
     sags = summary["messenger_sag"]
     con.print(
-        "Messenger sag per span [m]: "
-        + ", ".join(f"{s['messenger_sag_m']:.4f}" for s in sags)
+        "Messenger sag per span [m]: " + ", ".join(f"{s['messenger_sag_m']:.4f}" for s in sags)
     )
     con.print(
         f"Largest contact-wire height error (check solve vs design): "
@@ -192,15 +230,24 @@ def cmd_modes(args) -> int:
     if args.plot:
         from .plotting import plot_modes
 
-        summary["plot"] = str(plot_modes(cat, modes, args.plot, count=args.plot_count,
-                                         title=f"{cfg.meta.name}: first mode shapes"))
+        summary["plot"] = str(
+            plot_modes(
+                cat,
+                modes,
+                args.plot,
+                count=args.plot_count,
+                title=f"{cfg.meta.name}: first mode shapes",
+            )
+        )
     if args.json:
         _print_json(summary)
         return 0
     con = _console()
     what = f"below {max_freq:g} Hz" if max_freq else f"lowest {modes.n_modes}"
-    con.print(f"[bold]{cfg.meta.name}[/]: {modes.n_modes} modes {what} "
-              f"({summary['n_free_dof']} free DOFs, {elapsed:.2f} s)")
+    con.print(
+        f"[bold]{cfg.meta.name}[/]: {modes.n_modes} modes {what} "
+        f"({summary['n_free_dof']} free DOFs, {elapsed:.2f} s)"
+    )
     t = Table(header_style="bold")
     cols = 6
     for _ in range(cols):

@@ -59,8 +59,13 @@ def plot_statics(cat: Catenary, path: str | Path, title: str = "") -> Path:
     ax1.vlines(xd, zcd, zmd, color=DROPPER_COLOR, lw=0.8, label="droppers")
     ax1.plot(xs, zm, color=MESSENGER_COLOR, lw=1.4, label="messenger")
     ax1.plot(xs, zc, color=CONTACT_COLOR, lw=1.4, label="contact wire")
-    ax1.plot(geom.support_x, H + s.u[mesh.dof("messenger", mesh.support_nodes)], "k^", ms=6,
-             label="messenger supports")
+    ax1.plot(
+        geom.support_x,
+        H + s.u[mesh.dof("messenger", mesh.support_nodes)],
+        "k^",
+        ms=6,
+        label="messenger supports",
+    )
     ax1.set_ylabel("height z above contact wire at supports [m]")
     ax1.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=4, fontsize=8, frameon=False)
     fig.suptitle(title or "Static equilibrium under gravity")
@@ -68,13 +73,19 @@ def plot_statics(cat: Catenary, path: str | Path, title: str = "") -> Path:
 
     ax2.plot(xs, 1e3 * zc, color=CONTACT_COLOR, lw=1.4, label="contact wire (static solve)")
     xdesign = np.linspace(geom.support_x[0], geom.support_x[-1], 4000)
-    ax2.plot(xdesign, 1e3 * geom.design_contact_wire_z(xdesign), "k--", lw=0.9,
-             label="design profile")
+    ax2.plot(
+        xdesign, 1e3 * geom.design_contact_wire_z(xdesign), "k--", lw=0.9, label="design profile"
+    )
     ax2.plot(xd, 1e3 * zcd, "o", color=CONTACT_COLOR, ms=3, label="at droppers")
     ax2.set_xlabel("position along the line x [m]")
     ax2.set_ylabel("contact-wire height [mm]")
-    ax2.text(0.01, 0.05, f"largest height error at droppers/masts: {s.max_height_error:.2e} m",
-             transform=ax2.transAxes, fontsize=8)
+    ax2.text(
+        0.01,
+        0.05,
+        f"largest height error at droppers/masts: {s.max_height_error:.2e} m",
+        transform=ax2.transAxes,
+        fontsize=8,
+    )
     ax2.legend(loc="lower right", ncol=3, fontsize=8, framealpha=0.9)
     ax2.grid(alpha=0.3)
     for ax in (ax1, ax2):
@@ -83,13 +94,13 @@ def plot_statics(cat: Catenary, path: str | Path, title: str = "") -> Path:
     return save_figure(fig, path)
 
 
-def plot_modes(cat: Catenary, modes: ModeSet, path: str | Path, count: int = 4,
-               title: str = "") -> Path:
+def plot_modes(
+    cat: Catenary, modes: ModeSet, path: str | Path, count: int = 4, title: str = ""
+) -> Path:
     """The first ``count`` mode shapes, both wires, one panel each (like the seed's Fig. 7)."""
     count = max(1, min(count, modes.n_modes))
     xs = _sample_x(cat)
-    fig, axes = plt.subplots(count, 1, figsize=(12, 1.9 * count + 0.8), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(count, 1, figsize=(12, 1.9 * count + 0.8), sharex=True, squeeze=False)
     for k in range(count):
         ax = axes[k, 0]
         vec = modes.vectors[:, k]

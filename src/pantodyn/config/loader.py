@@ -87,9 +87,11 @@ def _apply(data: dict[str, Any], key: str, value: Any) -> None:
             node[part] = value
             return
         annotation = model.model_fields[part].annotation if model is not None else None
-        model = annotation if isinstance(annotation, type) and issubclass(
-            annotation, BaseModel
-        ) else None
+        model = (
+            annotation
+            if isinstance(annotation, type) and issubclass(annotation, BaseModel)
+            else None
+        )
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
             raise ConfigError(f"--set {key}: '{'.'.join(parts[: i + 1])}' is not a section")
@@ -111,8 +113,9 @@ def format_validation_error(exc: ValidationError) -> str:
             continue
         value = err.get("input")
         shown = repr(value) if not isinstance(value, dict) else "{...}"
-        lines.append(f"config error: {loc or 'config'} = {shown}: {msg}" if loc else
-                     f"config error: {msg}")
+        lines.append(
+            f"config error: {loc or 'config'} = {shown}: {msg}" if loc else f"config error: {msg}"
+        )
     return "\n".join(lines)
 
 

@@ -81,9 +81,7 @@ class Line(_Section):
             )
         pos = self.dropper_positions
         if any(b <= a for a, b in zip(pos, pos[1:], strict=False)):
-            raise ValueError(
-                f"line.dropper_positions = {pos}: must be strictly increasing"
-            )
+            raise ValueError(f"line.dropper_positions = {pos}: must be strictly increasing")
         shortest = min(lengths)
         if pos and (pos[0] <= 0 or pos[-1] >= shortest):
             raise ValueError(
@@ -111,7 +109,7 @@ class Wire(_Section):
     tension: PositiveFloat = Field(description="[N] axial tension")
     linear_mass: PositiveFloat = Field(description="[kg/m] mass per unit length")
     bending_stiffness: float = Field(
-        description="[N*m^2] bending stiffness EI (>= 0; > 0 needed by displacement-compatibility contact)",
+        description="[N*m^2] bending stiffness EI (> 0 needed by compatibility contact)",
         ge=0,
     )
 
@@ -207,9 +205,7 @@ class Damping(_Section):
 class Mesh(_Section):
     """Finite-element discretisation."""
 
-    element_length: float = Field(
-        0.5, gt=0, le=10, description="[m] largest beam element length"
-    )
+    element_length: float = Field(0.5, gt=0, le=10, description="[m] largest beam element length")
 
 
 class Pantograph(_Section):
@@ -221,15 +217,13 @@ class Pantograph(_Section):
     )
     stiffness: list[float] = Field(
         default_factory=lambda: [4200.0, 50.0],
-        description="[N/m] spring between mass i and i+1; the last one ties the lowest mass to the car",
+        description="[N/m] spring between mass i and i+1; the last ties the lowest mass to the car",
     )
     damping: list[float] = Field(
         default_factory=lambda: [10.0, 90.0],
         description="[N*s/m] dashpot between mass i and i+1; the last one to the car",
     )
-    static_uplift_force: float = Field(
-        120.0, gt=0, description="[N] static uplift force"
-    )
+    static_uplift_force: float = Field(120.0, gt=0, description="[N] static uplift force")
     uplift_mass: int = Field(
         -1, description="[-] index of the mass the uplift force acts on (-1: the lowest)"
     )

@@ -84,8 +84,10 @@ def to_toml(cfg: ModelConfig) -> str:
         lines.append("# Source and confidence of each value (shown above in the comments too).")
         lines.append("[sources]")
         for key, note in sources.items():
-            parts = [f"source = {_toml_value(note.source)}",
-                     f"confidence = {_toml_value(note.confidence)}"]
+            parts = [
+                f"source = {_toml_value(note.source)}",
+                f"confidence = {_toml_value(note.confidence)}",
+            ]
             if note.note:
                 parts.append(f"note = {_toml_value(note.note)}")
             lines.append(f'"{key}" = {{ {", ".join(parts)} }}')

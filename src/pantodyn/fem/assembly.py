@@ -127,7 +127,7 @@ def wire_gravity_load(mesh: Mesh, wire: str, linear_mass: float, gravity: float)
 
 
 def diagonal_matrix(n_dof: int, dofs, values) -> sp.csr_matrix:
-    """Sparse diagonal matrix with values summed at the given DOFs (point masses, ground springs)."""
+    """Sparse diagonal matrix, values summed at the given DOFs (point masses, ground springs)."""
     d = np.zeros(n_dof)
     np.add.at(d, np.asarray(dofs, dtype=int), np.asarray(values, dtype=float))
     return sp.diags(d, format="csr")

@@ -19,37 +19,50 @@ import numpy as np
 
 def bending_stiffness(h: float, EI: float) -> np.ndarray:
     """(4, 4) bending stiffness [N/m, N, N*m] of an element of length h [m]."""
-    return EI / h**3 * np.array(
-        [
-            [12.0, 6 * h, -12.0, 6 * h],
-            [6 * h, 4 * h * h, -6 * h, 2 * h * h],
-            [-12.0, -6 * h, 12.0, -6 * h],
-            [6 * h, 2 * h * h, -6 * h, 4 * h * h],
-        ]
+    return (
+        EI
+        / h**3
+        * np.array(
+            [
+                [12.0, 6 * h, -12.0, 6 * h],
+                [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                [-12.0, -6 * h, 12.0, -6 * h],
+                [6 * h, 2 * h * h, -6 * h, 4 * h * h],
+            ]
+        )
     )
 
 
 def geometric_stiffness(h: float, tension: float) -> np.ndarray:
     """(4, 4) stiffness of the axial tension [N] acting on transverse motion."""
-    return tension / (30.0 * h) * np.array(
-        [
-            [36.0, 3 * h, -36.0, 3 * h],
-            [3 * h, 4 * h * h, -3 * h, -h * h],
-            [-36.0, -3 * h, 36.0, -3 * h],
-            [3 * h, -h * h, -3 * h, 4 * h * h],
-        ]
+    return (
+        tension
+        / (30.0 * h)
+        * np.array(
+            [
+                [36.0, 3 * h, -36.0, 3 * h],
+                [3 * h, 4 * h * h, -3 * h, -h * h],
+                [-36.0, -3 * h, 36.0, -3 * h],
+                [3 * h, -h * h, -3 * h, 4 * h * h],
+            ]
+        )
     )
 
 
 def consistent_mass(h: float, linear_mass: float) -> np.ndarray:
     """(4, 4) consistent mass [kg, kg*m, kg*m^2] of an element."""
-    return linear_mass * h / 420.0 * np.array(
-        [
-            [156.0, 22 * h, 54.0, -13 * h],
-            [22 * h, 4 * h * h, 13 * h, -3 * h * h],
-            [54.0, 13 * h, 156.0, -22 * h],
-            [-13 * h, -3 * h * h, -22 * h, 4 * h * h],
-        ]
+    return (
+        linear_mass
+        * h
+        / 420.0
+        * np.array(
+            [
+                [156.0, 22 * h, 54.0, -13 * h],
+                [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+                [54.0, 13 * h, 156.0, -22 * h],
+                [-13 * h, -3 * h * h, -22 * h, 4 * h * h],
+            ]
+        )
     )
 
 

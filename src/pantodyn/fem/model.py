@@ -126,13 +126,21 @@ def build_catenary(cfg: ModelConfig, max_length_iterations: int = 20) -> Catenar
     H = geom.system_height
     z_design = geom.dropper_design_z
     cw_active = np.setdiff1d(
-        np.concatenate([mesh.dof("contact_wire", np.arange(mesh.n_nodes)),
-                        mesh.dof("contact_wire", np.arange(mesh.n_nodes), slope=True)]),
+        np.concatenate(
+            [
+                mesh.dof("contact_wire", np.arange(mesh.n_nodes)),
+                mesh.dof("contact_wire", np.arange(mesh.n_nodes), slope=True),
+            ]
+        ),
         fixed,
     )
     m_active = np.setdiff1d(
-        np.concatenate([mesh.dof("messenger", np.arange(mesh.n_nodes)),
-                        mesh.dof("messenger", np.arange(mesh.n_nodes), slope=True)]),
+        np.concatenate(
+            [
+                mesh.dof("messenger", np.arange(mesh.n_nodes)),
+                mesh.dof("messenger", np.arange(mesh.n_nodes), slope=True),
+            ]
+        ),
         fixed,
     )
     preloaded = cfg.steady_arms.mode == "preloaded"
@@ -157,7 +165,9 @@ def build_catenary(cfg: ModelConfig, max_length_iterations: int = 20) -> Catenar
         # step 2: messenger under the dropper tensions, held at the supports
         f_m = f_grav.copy()
         np.add.at(f_m, m_dofs, -tension)
-        u_m, r_m = solve_with_prescribed(K_wires, f_m, m_active, sup_fixed, np.zeros(len(sup_fixed)))
+        u_m, r_m = solve_with_prescribed(
+            K_wires, f_m, m_active, sup_fixed, np.zeros(len(sup_fixed))
+        )
         new_length = H + u_m[m_dofs] - z_design
         converged = np.max(np.abs(new_length - length)) < 1e-12
         length = new_length
@@ -241,7 +251,11 @@ def build_catenary(cfg: ModelConfig, max_length_iterations: int = 20) -> Catenar
         residual=residual,
         iterations=iterations,
         max_height_error=float(err.max()) if err.size else 0.0,
-        details={"design_tension": tension, "design_u_contact_wire": u_cw, "design_u_messenger": u_m},
+        details={
+            "design_tension": tension,
+            "design_u_contact_wire": u_cw,
+            "design_u_messenger": u_m,
+        },
     )
     return Catenary(
         geometry=geom,

@@ -82,8 +82,12 @@ def wire_field(mesh: Mesh, vectors: np.ndarray, wire: str, x):
     N, dN, ddN = beam.shape_functions(xi, h)
     off = WIRE_OFFSET[wire]
     dofs = np.stack(
-        [DOF_PER_NODE * e + off, DOF_PER_NODE * e + off + 1,
-         DOF_PER_NODE * (e + 1) + off, DOF_PER_NODE * (e + 1) + off + 1],
+        [
+            DOF_PER_NODE * e + off,
+            DOF_PER_NODE * e + off + 1,
+            DOF_PER_NODE * (e + 1) + off,
+            DOF_PER_NODE * (e + 1) + off + 1,
+        ],
         axis=-1,
     )
     v = np.asarray(vectors)

@@ -127,9 +127,9 @@ def coupled_equilibrium(
         du = spla.spsolve(Kt, -r)
         u[free] += du
         e_new = elongation0 + B @ u
-        r_new = K[free] @ u + Bf.T @ dropper_force(e_new, k_tension, compression_ratio) - f_ext[
-            free
-        ]
+        r_new = (
+            K[free] @ u + Bf.T @ dropper_force(e_new, k_tension, compression_ratio) - f_ext[free]
+        )
         rel = float(np.linalg.norm(r_new) / fnorm)
         same_set = np.array_equal(e >= 0, e_new >= 0)
         if same_set and rel < tol:
