@@ -224,6 +224,11 @@ class Pantograph(_Section):
         description="[N*s/m] dashpot between mass i and i+1; the last one to the car",
     )
     static_uplift_force: float = Field(120.0, gt=0, description="[N] static uplift force")
+    aerodynamic: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0, 0.0],
+        description="[N] aerodynamic uplift a*v^2 + b*v + c as [a, b, c] with v in km/h, on the "
+        "uplift mass (all 0: off)",
+    )
     uplift_mass: int = Field(
         -1, description="[-] index of the mass the uplift force acts on (-1: the lowest)"
     )
@@ -241,11 +246,77 @@ class Pantograph(_Section):
                 )
             if any(v < 0 for v in vals):
                 raise ValueError(f"pantograph.{name} = {vals}: values must be >= 0")
+        if len(self.aerodynamic) != 3:
+            raise ValueError(
+                f"pantograph.aerodynamic = {self.aerodynamic}: give three coefficients [a, b, c]"
+            )
         if not -n <= self.uplift_mass < n:
             raise ValueError(
                 f"pantograph.uplift_mass = {self.uplift_mass}: must be in [{-n}, {n - 1}]"
             )
         return self
+
+
+class Simulation(_Section):
+    """The dynamic run: speed, solver, time step."""
+
+    speed_kmh: float = Field(300.0, gt=0, description="[km/h] running speed")
+    solver: Literal["direct-newmark", "modal-rk4"] = Field(
+        "direct-newmark",
+        description="'direct-newmark' (implicit Newmark on the full FE model, the reference) or "
+        "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4)",
+    )
+    time_step: float = Field(2.5e-4, gt=0, le=0.01, description="[s] time step")
+    start_x: float | None = Field(
+        None, description="[m] pantograph position at t = 0 (default: the first support)"
+    )
+    end_x: float | None = Field(
+        None, description="[m] position where the run ends (default: the last support)"
+    )
+    newmark_beta: float = Field(0.25, gt=0, le=0.5, description="[-] Newmark beta")
+    newmark_gamma: float = Field(0.5, ge=0.5, le=1.0, description="[-] Newmark gamma")
+
+
+class Contact(_Section):
+    """The pantograph-catenary contact law."""
+
+    law: Literal["compatibility", "penalty"] = Field(
+        "compatibility",
+        description="'compatibility' (head moves with the wire while in contact; the seed's "
+        "method) or 'penalty' (a stiff spring, as most published codes)",
+    )
+    stiffness: float = Field(5.0e4, gt=0, description="[N/m] penalty stiffness (law = 'penalty')")
+    damping: float = Field(0.0, ge=0, description="[N*s/m] penalty damping (law = 'penalty')")
+
+
+class Modal(_Section):
+    """The modal basis of the 'modal-rk4' solver."""
+
+    max_freq: float = Field(
+        100.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
+    )
+    correction: Literal["none", "droppers", "droppers+contact"] = Field(
+        "none",
+        description="static correction vectors added to the modes: 'none' (plain truncation), "
+        "'droppers' (one per dropper), 'droppers+contact' (also unit loads along the contact "
+        "wire of the analysis section)",
+    )
+
+
+class Analysis(_Section):
+    """Post-processing of the contact force (EN 50317/50318 practice)."""
+
+    cutoff_hz: float = Field(20.0, gt=0, description="[Hz] low-pass cut-off of the contact force")
+    filter_order: int = Field(
+        4, ge=1, le=12, description="[-] Butterworth order (applied forward and backward)"
+    )
+    spans: list[int] = Field(
+        default_factory=list,
+        description="[-] analysis section as span numbers, 1-based (empty: the two central spans)",
+    )
+    loss_threshold: float = Field(
+        0.0, ge=0, description="[N] contact counts as lost where the raw force is <= this"
+    )
 
 
 class SourceNote(_Section):
@@ -278,7 +349,19 @@ class ModelConfig(_Section):
     damping: Damping = Field(default_factory=Damping)
     mesh: Mesh = Field(default_factory=Mesh)
     pantograph: Pantograph = Field(default_factory=Pantograph)
+    simulation: Simulation = Field(default_factory=Simulation)
+    contact: Contact = Field(default_factory=Contact)
+    modal: Modal = Field(default_factory=Modal)
+    analysis: Analysis = Field(default_factory=Analysis)
     sources: dict[str, SourceNote] = Field(
         default_factory=dict,
         description="source and confidence of each value, keyed by its dotted name",
     )
+
+    @model_validator(mode="after")
+    def _check_sections(self):
+        n = self.line.spans
+        bad = [s for s in self.analysis.spans if not 1 <= s <= n]
+        if bad:
+            raise ValueError(f"analysis.spans = {self.analysis.spans}: spans are 1..{n}")
+        return self

@@ -30,7 +30,7 @@ def _leaf_items(model: BaseModel, prefix: str):
         key = f"{prefix}{name}"
         if isinstance(value, BaseModel):
             sections.append((key, value))
-        elif value is not None:
+        else:
             leaves.append((key, name, value, field.description or ""))
     return leaves, sections
 
@@ -41,7 +41,7 @@ def leaf_keys(cfg: ModelConfig) -> list[str]:
 
     def walk(model: BaseModel, prefix: str) -> None:
         leaves, sections = _leaf_items(model, prefix)
-        out.extend(key for key, *_ in leaves)
+        out.extend(key for key, _, value, _ in leaves if value is not None)
         for key, sub in sections:
             walk(sub, key + ".")
 
@@ -66,6 +66,9 @@ def to_toml(cfg: ModelConfig) -> str:
         if leaves:
             lines.append(f"[{table}]")
             for key, name, value, desc in leaves:
+                if value is None:
+                    lines.append(f"# {name} is not set (default)  # {desc}")
+                    continue
                 comment = desc
                 note = sources.get(key)
                 if note is not None:
