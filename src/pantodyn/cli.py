@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
 
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from . import __version__
 from .config import ConfigError, load_config, preset_names, to_toml
@@ -28,8 +30,17 @@ class UserError(Exception):
     """A failure to report in one line (not a bug)."""
 
 
+def _write_plot(path: str, draw) -> str:
+    """Run ``draw()`` (which writes ``path``); a path that cannot be written is a user error."""
+    try:
+        return str(draw())
+    except OSError as exc:
+        raise UserError(f"--plot {path}: cannot write the figure: {exc}") from None
+
+
 def _console() -> Console:
-    return Console(highlight=False, soft_wrap=False, width=max(100, Console().width))
+    # markup off: "[m]" in "x [m]" is a unit, not a style tag (rich would swallow it)
+    return Console(highlight=False, soft_wrap=False, markup=False, width=max(100, Console().width))
 
 
 def _add_model_args(p: argparse.ArgumentParser, json_flag: bool = True) -> None:
@@ -138,16 +149,21 @@ def cmd_statics(args) -> int:
     if args.plot:
         from .plotting import plot_statics
 
-        summary["plot"] = str(plot_statics(cat, args.plot, title=f"{cfg.meta.name}: statics"))
+        summary["plot"] = _write_plot(
+            args.plot, lambda: plot_statics(cat, args.plot, title=f"{cfg.meta.name}: statics")
+        )
     if args.json:
         _print_json(summary)
         return 0
     con = _console()
     m = summary["model"]
     con.print(
-        f"[bold]{cfg.meta.name}[/]: {m['n_spans']} spans, {m['length_m']:.1f} m, "
-        f"{m['n_droppers']} droppers, {m['n_dof']} DOFs ({m['n_free_dof']} free); "
-        f"z up from the contact wire's design height at the supports"
+        Text.assemble(
+            (cfg.meta.name, "bold"),
+            f": {m['n_spans']} spans, {m['length_m']:.1f} m, "
+            f"{m['n_droppers']} droppers, {m['n_dof']} DOFs ({m['n_free_dof']} free); "
+            f"z up from the contact wire's design height at the supports",
+        )
     )
     t = Table(title="Droppers", header_style="bold")
     for col in (
@@ -211,11 +227,14 @@ def cmd_modes(args) -> int:
     from .fem.modes import compute_modes
     from .summary import modes_summary
 
-    cfg, cat, _ = _build(args)
+    # check the options before the (slow) build
     if args.n_modes is not None and args.n_modes < 1:
         raise UserError(f"--n-modes = {args.n_modes}: must be >= 1")
-    if args.max_freq is not None and args.max_freq <= 0:
-        raise UserError(f"--max-freq = {args.max_freq}: must be > 0 Hz")
+    if args.max_freq is not None and not (math.isfinite(args.max_freq) and args.max_freq > 0):
+        raise UserError(f"--max-freq = {args.max_freq}: must be a finite number > 0 Hz")
+    if args.plot and args.plot_count < 1:
+        raise UserError(f"--plot-count = {args.plot_count}: must be >= 1")
+    cfg, cat, _ = _build(args)
     max_freq = None if args.n_modes is not None else (args.max_freq or 20.0)
     t0 = time.perf_counter()
     try:
@@ -230,14 +249,17 @@ def cmd_modes(args) -> int:
     if args.plot:
         from .plotting import plot_modes
 
-        summary["plot"] = str(
-            plot_modes(
+        if modes.n_modes == 0:
+            raise UserError(f"--plot: no modes below {max_freq:g} Hz to draw")
+        summary["plot"] = _write_plot(
+            args.plot,
+            lambda: plot_modes(
                 cat,
                 modes,
                 args.plot,
                 count=args.plot_count,
                 title=f"{cfg.meta.name}: first mode shapes",
-            )
+            ),
         )
     if args.json:
         _print_json(summary)
@@ -245,8 +267,10 @@ def cmd_modes(args) -> int:
     con = _console()
     what = f"below {max_freq:g} Hz" if max_freq else f"lowest {modes.n_modes}"
     con.print(
-        f"[bold]{cfg.meta.name}[/]: {modes.n_modes} modes {what} "
-        f"({summary['n_free_dof']} free DOFs, {elapsed:.2f} s)"
+        Text.assemble(
+            (cfg.meta.name, "bold"),
+            f": {modes.n_modes} modes {what} ({summary['n_free_dof']} free DOFs, {elapsed:.2f} s)",
+        )
     )
     t = Table(header_style="bold")
     cols = 6

@@ -119,3 +119,140 @@ def plot_modes(
     axes[-1, 0].set_xlabel("position along the line x [m] (supports: grey lines)")
     fig.suptitle(title or "Mode shapes (normalised to the largest displacement)")
     return save_figure(fig, path)
+
+
+# --- Results of a run (like the seed paper's Figs. 8-9) ---------------------------------------
+
+from typing import TYPE_CHECKING  # noqa: E402
+
+FORCE_RAW_COLOR = "0.6"
+FORCE_FILTERED_COLOR = "tab:red"
+HEAD_COLOR = "tab:green"
+WINDOW_COLOR = "tab:orange"
+
+if TYPE_CHECKING:  # only for the annotation: importing results at run time pulls in xarray
+    from .results import Result
+
+
+def _result_title(result: Result, what: str) -> str:
+    cfg = result.config
+    return f"{cfg.meta.name} at {cfg.simulation.speed_kmh:g} km/h: {what}"
+
+
+def _decorate_line(ax, result: Result, window: tuple[float, float]) -> None:
+    """Supports as faint vertical lines and the analysis section shaded."""
+    for xsup in result.support_x:
+        ax.axvline(xsup, color="k", lw=0.4, alpha=0.3)
+    ax.axvspan(*window, color=WINDOW_COLOR, alpha=0.12, lw=0, label="analysis section")
+    ax.set_xlabel("pantograph position x [m] (supports: grey lines)")
+    ax.grid(alpha=0.3)
+
+
+def _legend_above(ax, ncol: int) -> None:
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=ncol, fontsize=8, frameon=False)
+
+
+def plot_result(result: Result, out_dir: str | Path, prefix: str = "") -> list[Path]:
+    """Contact force, head displacement and support uplift of a run, one PNG each.
+
+    Parameters
+    ----------
+    result : pantodyn.results.Result
+        The run to plot.
+    out_dir : str or Path
+        Folder to write into (created if needed).
+    prefix : str
+        Prepended to each file name (``contact_force.png``, ``head_displacement.png``,
+        ``support_uplift.png``).
+
+    Returns
+    -------
+    list of Path
+        The files written, in that order.
+    """
+    out_dir = Path(out_dir)
+    window = result.analysis_window
+    stats = result.statistics
+    cutoff = result.config.analysis.cutoff_hz
+    x = result.position
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(12, 4.5))
+    ax.plot(x, result.contact_force, color=FORCE_RAW_COLOR, lw=0.5, label="unfiltered")
+    ax.plot(
+        x,
+        result.contact_force_filtered,
+        color=FORCE_FILTERED_COLOR,
+        lw=1.3,
+        label=f"filtered 0-{cutoff:g} Hz",
+    )
+    if "mean" in stats and np.isfinite(stats["mean"]):
+        ax.axhline(stats["mean"], color="k", ls="--", lw=0.9, label=f"mean {stats['mean']:.1f} N")
+    _decorate_line(ax, result, window)
+    ax.set_ylabel("contact force [N]")
+    if stats:
+        keys = [
+            ("std", "σ", "N"),
+            ("stat_max", "Fm+3σ", "N"),
+            ("stat_min", "Fm-3σ", "N"),
+            ("max", "max", "N"),
+            ("min", "min", "N"),
+            ("loss_pct", "loss", "%"),
+        ]
+        text = "\n".join(
+            f"{label} = {stats[k]:.1f} {unit}" for k, label, unit in keys if k in stats
+        )
+        ax.text(
+            1.01,
+            1.0,
+            "analysis section\n(filtered force):\n" + text,
+            transform=ax.transAxes,
+            va="top",
+            ha="left",
+            fontsize=8,
+            bbox={"facecolor": "white", "edgecolor": "0.7"},
+        )
+    _legend_above(ax, ncol=4)
+    fig.suptitle(_result_title(result, "contact force"))
+    paths.append(save_figure(fig, out_dir / f"{prefix}contact_force.png"))
+
+    fig, ax = plt.subplots(figsize=(12, 4.0))
+    ax.plot(x, 1e3 * result.head_displacement, color=HEAD_COLOR, lw=1.2, label="pantograph head")
+    _decorate_line(ax, result, window)
+    ax.set_ylabel("head displacement, z up [mm]")
+    _legend_above(ax, ncol=2)
+    fig.suptitle(_result_title(result, "pantograph head displacement"))
+    paths.append(save_figure(fig, out_dir / f"{prefix}head_displacement.png"))
+
+    fig, ax = plt.subplots(figsize=(12, 4.0))
+    lo, hi = window
+    tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+    in_window = np.flatnonzero((result.support_x >= lo - tol) & (result.support_x <= hi + tol))
+    colors = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, max(len(in_window), 1)))
+    for color, j in zip(colors, in_window, strict=False):
+        xs = result.support_x[j]
+        ax.plot(
+            x,
+            1e3 * result.support_uplift[:, j],
+            color=color,
+            lw=1.2,
+            label=f"support {j + 1} (x = {xs:g} m)",
+        )
+        ax.axvline(xs, color=color, lw=1.0, ls=":")
+    if not len(in_window):
+        ax.text(0.5, 0.5, "no support in the analysis section", transform=ax.transAxes, ha="center")
+    if "uplift_max_mm" in stats and np.isfinite(stats["uplift_max_mm"]):
+        ax.axhline(
+            stats["uplift_max_mm"],
+            color="k",
+            ls="--",
+            lw=0.9,
+            label=f"max in section {stats['uplift_max_mm']:.1f} mm",
+        )
+    _decorate_line(ax, result, window)
+    ax.set_ylabel("contact-wire uplift at support [mm]")
+    # one entry per support: a column to the right scales to any number of them
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    fig.suptitle(_result_title(result, "uplift at the supports of the analysis section"))
+    paths.append(save_figure(fig, out_dir / f"{prefix}support_uplift.png"))
+    return paths

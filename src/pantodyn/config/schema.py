@@ -20,7 +20,8 @@ PositiveFloat = Annotated[float, Field(gt=0)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    # no inf/nan anywhere: every number of a model is a finite physical quantity
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class Meta(_Section):
@@ -76,10 +77,12 @@ class Line(_Section):
         lengths = self.span_lengths
         if isinstance(self.span_length, list) and len(self.span_length) != self.spans:
             raise ValueError(
-                f"line.span_length has {len(self.span_length)} values but line.spans = "
-                f"{self.spans}: give one value, or one per span"
+                f"line.span_length = {self.span_length} has {len(self.span_length)} values but "
+                f"line.spans = {self.spans}: give one value, or one per span"
             )
         pos = self.dropper_positions
+        if not pos:
+            raise ValueError("line.dropper_positions = []: give at least one dropper per span")
         if any(b <= a for a, b in zip(pos, pos[1:], strict=False)):
             raise ValueError(f"line.dropper_positions = {pos}: must be strictly increasing")
         shortest = min(lengths)
@@ -136,7 +139,9 @@ class Droppers(_Section):
     def _one_stiffness(self):
         if (self.tension_stiffness is None) == (self.axial_rigidity is None):
             raise ValueError(
-                "droppers: give exactly one of tension_stiffness [N/m] or axial_rigidity [N]"
+                "droppers: give exactly one of tension_stiffness [N/m] or axial_rigidity [N] "
+                f"(given: tension_stiffness = {self.tension_stiffness}, "
+                f"axial_rigidity = {self.axial_rigidity})"
             )
         return self
 
@@ -310,7 +315,7 @@ class Analysis(_Section):
     filter_order: int = Field(
         4, ge=1, le=12, description="[-] Butterworth order (applied forward and backward)"
     )
-    spans: list[int] = Field(
+    spans: list[Annotated[int, Field(ge=1)]] = Field(
         default_factory=list,
         description="[-] analysis section as span numbers, 1-based (empty: the two central spans)",
     )
@@ -357,11 +362,3 @@ class ModelConfig(_Section):
         default_factory=dict,
         description="source and confidence of each value, keyed by its dotted name",
     )
-
-    @model_validator(mode="after")
-    def _check_sections(self):
-        n = self.line.spans
-        bad = [s for s in self.analysis.spans if not 1 <= s <= n]
-        if bad:
-            raise ValueError(f"analysis.spans = {self.analysis.spans}: spans are 1..{n}")
-        return self

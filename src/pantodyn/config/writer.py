@@ -2,12 +2,36 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 from pydantic import BaseModel
 
 from .schema import ModelConfig
+
+
+def _toml_string(text: str) -> str:
+    """A TOML basic string; characters outside printable ASCII as \\u / \\U escapes.
+
+    (``json.dumps`` is not enough: it writes characters beyond U+FFFF as surrogate pairs,
+    which TOML rejects.)
+    """
+    out = []
+    for ch in text:
+        code = ord(ch)
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif 0x20 <= code < 0x7F:
+            out.append(ch)
+        elif code <= 0xFFFF:
+            out.append(f"\\u{code:04x}")
+        else:
+            out.append(f"\\U{code:08x}")
+    return '"' + "".join(out) + '"'
+
+
+def _comment(text: str) -> str:
+    """Text safe inside a one-line TOML comment (no newlines or other control characters)."""
+    return "".join(" " if (ord(c) < 0x20 and c != "\t") or ord(c) == 0x7F else c for c in text)
 
 
 def _toml_value(value: Any) -> str:
@@ -16,7 +40,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, int | float):
         return repr(float(value)) if isinstance(value, float) else str(value)
     if isinstance(value, str):
-        return json.dumps(value)
+        return _toml_string(value)
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
@@ -67,7 +91,7 @@ def to_toml(cfg: ModelConfig) -> str:
             lines.append(f"[{table}]")
             for key, name, value, desc in leaves:
                 if value is None:
-                    lines.append(f"# {name} is not set (default)  # {desc}")
+                    lines.append(f"# {name} is not set (default)  # {_comment(desc)}")
                     continue
                 comment = desc
                 note = sources.get(key)
@@ -75,7 +99,7 @@ def to_toml(cfg: ModelConfig) -> str:
                     comment += f" | {note.confidence}: {note.source}"
                     if note.note:
                         comment += f" ({note.note})"
-                lines.append(f"{name} = {_toml_value(value)}  # {comment}".rstrip())
+                lines.append(f"{name} = {_toml_value(value)}  # {_comment(comment)}".rstrip())
             lines.append("")
         for key, sub in sections:
             emit(sub, key)
@@ -93,6 +117,6 @@ def to_toml(cfg: ModelConfig) -> str:
             ]
             if note.note:
                 parts.append(f"note = {_toml_value(note.note)}")
-            lines.append(f'"{key}" = {{ {", ".join(parts)} }}')
+            lines.append(f"{_toml_string(key)} = {{ {', '.join(parts)} }}")
         lines.append("")
     return "\n".join(lines)

@@ -1,0 +1,109 @@
+r"""Contact by displacement compatibility (seed Eqs. 8-14).
+
+While in contact the head is not an unknown: its height, velocity and acceleration are those of
+the contact wire under it (x = vt),
+
+.. math::
+    y_0 = z_s + w, \quad
+    \dot y_0 = v z_s' + v w' + \dot w, \quad
+    \ddot y_0 = v^2 z_s'' + v^2 w'' + 2 v \dot w' + \ddot w ,
+
+with ``w = n . s`` and so on. Substituting ``y = T Q + s(t)`` into the equations of catenary
+and pantograph and premultiplying by ``T^T`` eliminates the contact force (the null-space
+method); the head's inertia, damping and stiffness then act on the wire through ``n`` and its
+derivatives, which is the seed's Eq. 12. The contact force is recovered from the head's own
+equation, ``F_c = F_0 - m_0 y_0'' - (C y')_0 - (K y)_0``. The constraint holds exactly (to
+round-off) while in contact, since y_0 is computed from the wire: there is no drift to
+control. Contact is lost when F_c would become negative; it is regained when the head meets
+the wire (an inelastic impact, see :func:`impact_impulse`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..pantograph.lumped import LumpedPantograph
+from ..solvers.lowrank import LowRank
+from .base import ContactPoint
+
+
+class CompatibilityContact:
+    """The seed's contact law."""
+
+    name = "compatibility"
+
+    def pan_dofs(self, pan: LumpedPantograph, in_contact: bool) -> np.ndarray:
+        return np.arange(1, pan.n) if in_contact else np.arange(pan.n)
+
+    def add_terms(
+        self, lr: LowRank, cp: ContactPoint, pan: LumpedPantograph, n_s: int, in_contact: bool
+    ) -> None:
+        rest = self.pan_dofs(pan, in_contact)
+        R = np.zeros(lr.n)
+        R[n_s:] = pan.force[rest]
+        if not in_contact:
+            lr.R += R
+            return
+        v = cp.v
+        m0 = pan.mass[0]
+        c00, k00 = pan.damping[0, 0], pan.stiffness[0, 0]
+        N = np.zeros(lr.n)
+        N1 = np.zeros(lr.n)
+        N2 = np.zeros(lr.n)
+        N[:n_s], N1[:n_s], N2[:n_s] = cp.n, cp.n1, cp.n2
+        c0r = np.zeros(lr.n)
+        k0r = np.zeros(lr.n)
+        c0r[n_s:] = pan.damping[0, rest]
+        k0r[n_s:] = pan.stiffness[0, rest]
+        lr.add(
+            "n",
+            N,
+            rM=m0 * N,
+            rC=c00 * N + c0r + 2 * m0 * v * N1,
+            rK=k00 * N + k0r + m0 * v * v * N2 + v * c00 * N1,
+        )
+        if rest.size:
+            lr.add("c0r", c0r, rC=N, rK=v * N1)
+            lr.add("k0r", k0r, rK=N)
+        # loads: the head's constant force on the wire, less what the static profile's
+        # height, slope and curvature under the moving head cost it
+        R += N * (pan.force[0] - m0 * v * v * cp.zs2 - v * cp.zs1 * c00 - cp.zs * k00)
+        R[n_s:] -= v * cp.zs1 * pan.damping[rest, 0] + cp.zs * pan.stiffness[rest, 0]
+        lr.R += R
+
+    def pantograph_state(
+        self,
+        cp: ContactPoint,
+        pan: LumpedPantograph,
+        s,
+        sd,
+        sdd,
+        ysub,
+        ydsub,
+        yddsub,
+        in_contact: bool,
+    ):
+        y = np.zeros(pan.n)
+        yd = np.zeros(pan.n)
+        ydd = np.zeros(pan.n)
+        rest = self.pan_dofs(pan, in_contact)
+        y[rest], yd[rest], ydd[rest] = ysub, ydsub, yddsub
+        if not in_contact:
+            return y, yd, ydd, 0.0
+        v = cp.v
+        y[0] = cp.zs + cp.n @ s
+        yd[0] = v * cp.zs1 + v * (cp.n1 @ s) + cp.n @ sd
+        ydd[0] = v * v * cp.zs2 + v * v * (cp.n2 @ s) + 2 * v * (cp.n1 @ sd) + cp.n @ sdd
+        force = pan.force[0] - pan.mass[0] * ydd[0] - pan.damping[0] @ yd - pan.stiffness[0] @ y
+        return y, yd, ydd, float(force)
+
+
+def impact_impulse(relative_velocity: float, head_mass: float, n_Minv_n: float) -> float:
+    """Impulse [N*s] of an inelastic impact of the head on the wire.
+
+    The head (mass m_0) closes on the wire at ``relative_velocity`` = y_0' - z_w' > 0. The
+    impulse P pushes the wire up (``M s' += n P``) and the head down (``m_0 y_0' -= P``);
+    momentum is conserved and afterwards both move together:
+    ``P = relative_velocity / (1/m_0 + n^T M^{-1} n)``.
+    """
+    return relative_velocity / (1.0 / head_mass + n_Minv_n)

@@ -1,0 +1,292 @@
+"""The result of a run, and its netCDF file.
+
+A :class:`Result` holds what a run recorded (time histories of the contact and the supports),
+its statistics and everything needed to reproduce it: the full validated config, the solver
+settings, status, message and work counters.  :meth:`Result.to_dataset` turns it into an
+:class:`xarray.Dataset` with units on every variable; :meth:`Result.write_netcdf` writes that
+atomically and :func:`load_result` reads it back, re-validating the config.
+
+File layout (dimensions ``time``, ``support``, ``mass``):
+
+=========================  =================  =====  ==========================================
+variable                   dims               units  meaning
+=========================  =================  =====  ==========================================
+time (coordinate)          time               s      sample time
+support (coordinate)       support            1      support number, 1-based from the line start
+mass (coordinate)          mass               1      pantograph mass index, 0 = head
+position                   time               m      pantograph position along the line
+contact_force              time               N      contact force, unfiltered
+contact_force_filtered     time               N      contact force, low-pass (analysis.cutoff_hz)
+head_displacement          time               m      pantograph head displacement, z up
+in_contact                 time               1      1 in contact, 0 not (int8; bool in memory)
+pantograph_displacement    time, mass         m      displacement of each pantograph mass, z up
+support_uplift             time, support      m      contact wire at each support, from static
+support_x                  support            m      support positions
+=========================  =================  =====  ==========================================
+
+Global attributes: ``config_toml``, ``config_json``, ``solver_settings``, ``statistics`` and
+``counters`` (JSON), ``status``, ``message``, ``pantodyn_version``, ``created_utc`` (ISO 8601).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from .analysis import analysis_window
+from .config import ModelConfig, config_from_dict, to_toml
+
+#: netCDF engine used to write and read results.
+NETCDF_ENGINE = "netcdf4"
+
+# name -> (dims, units, description) of every data variable in the file.
+_VARIABLES: dict[str, tuple[tuple[str, ...], str, str]] = {
+    "position": (("time",), "m", "pantograph position along the line"),
+    "contact_force": (("time",), "N", "contact force, unfiltered"),
+    "contact_force_filtered": (("time",), "N", "contact force, zero-phase low-pass filtered"),
+    "head_displacement": (("time",), "m", "pantograph head vertical displacement, z up"),
+    "in_contact": (("time",), "1", "head in contact with the contact wire (1) or not (0)"),
+    "pantograph_displacement": (
+        ("time", "mass"),
+        "m",
+        "vertical displacement of each pantograph mass, z up",
+    ),
+    "support_uplift": (
+        ("time", "support"),
+        "m",
+        "contact-wire vertical displacement at each support (steady arm) from its static "
+        "position, z up",
+    ),
+    "support_x": (("support",), "m", "support positions along the line"),
+}
+_BOOL_VARIABLES = ("in_contact",)
+
+
+def _json_default(value: Any) -> Any:
+    """Make numpy scalars and arrays JSON-able; anything else is an error."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} {value!r} is not JSON-serialisable")
+
+
+def _to_json(value: Any) -> str:
+    return json.dumps(value, default=_json_default, sort_keys=True)
+
+
+def _frozen_array(values: Any, dtype: type) -> np.ndarray:
+    """A read-only copy, so a frozen Result cannot be changed through its arrays."""
+    arr = np.array(values, dtype=dtype, copy=True)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """What a run recorded, its statistics and how it was made.
+
+    Parameters
+    ----------
+    time : (nt,) array [s]
+        Sample times.
+    position : (nt,) array [m]
+        Pantograph position along the line.
+    contact_force : (nt,) array [N]
+        Contact force, unfiltered.
+    contact_force_filtered : (nt,) array [N]
+        Contact force low-pass filtered over the whole record (``analysis.cutoff_hz``).
+    head_displacement : (nt,) array [m]
+        Pantograph head vertical displacement, z up.
+    in_contact : (nt,) bool array
+        Whether the head is in contact.
+    pantograph_displacement : (nt, n_masses) array [m]
+        Vertical displacement of each pantograph mass, head first.
+    support_uplift : (nt, n_supports) array [m]
+        Contact-wire displacement at each support (steady arm) from its static position, z up.
+    support_x : (n_supports,) array [m]
+        Support positions.
+    statistics : dict of str -> float
+        As returned by :func:`pantodyn.analysis.contact_statistics` ([N], [mm], [%]).
+    config : ModelConfig
+        The full validated config of the run.
+    solver_settings : dict
+        JSON-able settings of the solver as run (name, step, tolerances, ...).
+    status : str
+        ``"ok"`` or the reason the run stopped.
+    message : str
+        Human-readable detail of the status.
+    counters : dict of str -> int
+        Work counters (steps, contact losses, ...).
+
+    The arrays are stored as read-only copies; the dataclass is frozen.
+    """
+
+    time: np.ndarray
+    position: np.ndarray
+    contact_force: np.ndarray
+    contact_force_filtered: np.ndarray
+    head_displacement: np.ndarray
+    in_contact: np.ndarray
+    pantograph_displacement: np.ndarray
+    support_uplift: np.ndarray
+    support_x: np.ndarray
+    statistics: dict[str, float]
+    config: ModelConfig
+    solver_settings: dict[str, Any] = field(default_factory=dict)
+    status: str = "ok"
+    message: str = ""
+    counters: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        time = _frozen_array(self.time, float)
+        if time.ndim != 1:
+            raise ValueError(f"Result.time must be 1-D, got shape {time.shape}")
+        nt = time.size
+        put("time", time)
+        for name in ("position", "contact_force", "contact_force_filtered", "head_displacement"):
+            arr = _frozen_array(getattr(self, name), float)
+            if arr.shape != (nt,):
+                raise ValueError(f"Result.{name} must have shape ({nt},), got {arr.shape}")
+            put(name, arr)
+        in_contact = np.asarray(self.in_contact)
+        if in_contact.dtype != bool and not np.all(np.isin(in_contact, (0, 1))):
+            raise ValueError("Result.in_contact must be boolean (or 0/1)")
+        in_contact = _frozen_array(in_contact, bool)
+        if in_contact.shape != (nt,):
+            raise ValueError(f"Result.in_contact must have shape ({nt},), got {in_contact.shape}")
+        put("in_contact", in_contact)
+        support_x = _frozen_array(self.support_x, float)
+        if support_x.ndim != 1:
+            raise ValueError(f"Result.support_x must be 1-D, got shape {support_x.shape}")
+        put("support_x", support_x)
+        for name, width in (
+            ("pantograph_displacement", None),
+            ("support_uplift", support_x.size),
+        ):
+            arr = _frozen_array(getattr(self, name), float)
+            if arr.ndim != 2 or arr.shape[0] != nt or (width is not None and arr.shape[1] != width):
+                want = f"({nt}, {width if width is not None else 'n_masses'})"
+                raise ValueError(f"Result.{name} must have shape {want}, got {arr.shape}")
+            put(name, arr)
+        if not isinstance(self.config, ModelConfig):
+            raise TypeError(f"Result.config must be a ModelConfig, got {type(self.config)}")
+        put("statistics", {str(k): float(v) for k, v in self.statistics.items()})
+        put("counters", {str(k): int(v) for k, v in self.counters.items()})
+        put("solver_settings", dict(self.solver_settings))
+        put("status", str(self.status))
+        put("message", str(self.message))
+
+    @property
+    def analysis_window(self) -> tuple[float, float]:
+        """(x_lo, x_hi) [m] of the analysis section (``config.analysis.spans``)."""
+        return analysis_window(self.support_x, self.config.analysis.spans)
+
+    def to_dataset(self) -> xr.Dataset:
+        """The result as an :class:`xarray.Dataset` (layout in the module docstring)."""
+        data_vars = {}
+        for name, (dims, units, description) in _VARIABLES.items():
+            values = getattr(self, name)
+            if name in _BOOL_VARIABLES:
+                values = values.astype(np.int8)
+            attrs = {"units": units, "long_name": description}
+            if name in _BOOL_VARIABLES:
+                attrs.update(flag_values=np.array([0, 1], dtype=np.int8))
+                attrs.update(flag_meanings="no_contact contact")
+            data_vars[name] = xr.Variable(dims, np.asarray(values), attrs)
+        n_masses = self.pantograph_displacement.shape[1]
+        coords = {
+            "time": xr.Variable(("time",), np.asarray(self.time), {"units": "s"}),
+            "support": xr.Variable(
+                ("support",),
+                np.arange(1, self.support_x.size + 1, dtype=np.int32),
+                {"units": "1", "long_name": "support number, 1-based from the start of the line"},
+            ),
+            "mass": xr.Variable(
+                ("mass",),
+                np.arange(n_masses, dtype=np.int32),
+                {"units": "1", "long_name": "pantograph mass index, 0 = head"},
+            ),
+        }
+        from . import __version__
+
+        attrs = {
+            "title": f"pantodyn result: {self.config.meta.name}",
+            "config_toml": to_toml(self.config),
+            "config_json": self.config.model_dump_json(),
+            "solver_settings": _to_json(self.solver_settings),
+            "statistics": _to_json(self.statistics),
+            "status": self.status,
+            "message": self.message,
+            "counters": _to_json(self.counters),
+            "pantodyn_version": __version__,
+            "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        }
+        return xr.Dataset(data_vars=data_vars, coords=coords, attrs=attrs)
+
+    def write_netcdf(self, path: str | Path) -> Path:
+        """Write the result to a netCDF-4 file, atomically.
+
+        The file is written to a temporary name in the same folder and renamed over ``path``
+        only once complete, so ``path`` is either the old file (or absent) or the whole new one.
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        dataset = self.to_dataset()
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".nc.tmp")
+        os.close(fd)
+        try:
+            dataset.to_netcdf(tmp, engine=NETCDF_ENGINE, format="NETCDF4")
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    def replace(self, **changes: Any) -> Result:
+        """A copy with some fields changed (e.g. ``status``, ``statistics``)."""
+        return dataclasses.replace(self, **changes)
+
+
+def load_result(path: str | Path) -> Result:
+    """Read a result written by :meth:`Result.write_netcdf`.
+
+    The config is re-validated from the ``config_json`` attribute, so a file whose config no
+    longer passes the schema raises :class:`pantodyn.config.ConfigError`.
+    """
+    # No CF time decoding: time is plain seconds, not a calendar date or timedelta.
+    with xr.open_dataset(
+        path, engine=NETCDF_ENGINE, decode_times=False, decode_timedelta=False
+    ) as ds:
+        ds = ds.load()
+    attrs = ds.attrs
+    arrays = {name: ds[name].values for name in _VARIABLES}
+    for name in _BOOL_VARIABLES:
+        arrays[name] = arrays[name].astype(bool)
+    return Result(
+        time=ds["time"].values,
+        statistics=json.loads(attrs["statistics"]),
+        config=config_from_dict(json.loads(attrs["config_json"])),
+        solver_settings=json.loads(attrs["solver_settings"]),
+        status=str(attrs["status"]),
+        message=str(attrs["message"]),
+        counters=json.loads(attrs["counters"]),
+        **arrays,
+    )

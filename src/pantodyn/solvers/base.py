@@ -1,0 +1,236 @@
+"""The time-stepping loop shared by the solvers: contact events, recording, blow-up checks.
+
+A solver subclass implements one step of fixed contact mode, ``_step(state, h, in_contact)``,
+and the consistent accelerations of a state, ``_accelerations(state, in_contact)``; the base
+class does the rest:
+
+- contact loss (compatibility law): when the contact force would turn negative within a step,
+  the crossing is located by linear interpolation of the force, the step is redone in contact
+  up to it, the head is released and the rest of the step is taken in free flight;
+- contact regain: when the gap ``y_0 - z_w`` closes within a step, the crossing is located by
+  linear interpolation of the gap, the head hits the wire (inelastic, momentum-conserving
+  impact) and the rest of the step is taken in contact;
+- droppers slacken and tighten inside each step by the subclass' active-set iteration;
+- every step end is recorded (uniform time grid); non-finite or runaway states stop the run
+  with a clear message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..contact.base import ContactPoint
+from ..contact.compatibility import CompatibilityContact, impact_impulse
+from ..pantograph.lumped import LumpedPantograph
+from .structure import Structure
+
+
+class SimulationError(RuntimeError):
+    """A run that cannot go on (numerical blow-up, bad settings)."""
+
+
+@dataclass
+class State:
+    """The coupled system at one instant; pantograph arrays are full (head first)."""
+
+    t: float
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+    y: np.ndarray
+    yd: np.ndarray
+    ydd: np.ndarray
+    force: float
+    in_contact: bool
+    slack: np.ndarray
+
+
+class Solver:
+    """Base of the time integrators; see the module docstring."""
+
+    name = "base"
+
+    def __init__(
+        self,
+        structure: Structure,
+        pantograph: LumpedPantograph,
+        contact,
+        *,
+        speed: float,
+        time_step: float,
+        x_start: float,
+        x_end: float,
+        max_dropper_iterations: int = 8,
+    ):
+        if x_end <= x_start:
+            raise SimulationError(f"end_x = {x_end} m must lie beyond start_x = {x_start} m")
+        self.structure = structure
+        self.pan = pantograph
+        self.law = contact
+        self.v = float(speed)
+        self.dt = float(time_step)
+        self.x_start = float(x_start)
+        self.t_end = (x_end - x_start) / self.v
+        self.max_dropper_iterations = max_dropper_iterations
+        self.counters = {
+            "steps": 0,
+            "contact_losses": 0,
+            "contact_regains": 0,
+            "dropper_iterations": 0,
+            "max_slack_droppers": 0,
+            "active_set_unsettled": 0,
+        }
+        self.max_constraint_error = 0.0
+        self._compat = isinstance(contact, CompatibilityContact)
+
+    # -- helpers shared by the integrators -------------------------------------------------
+    def contact_point(self, t: float) -> ContactPoint:
+        x = self.x_start + self.v * t
+        n, n1, n2 = self.structure.contact_vectors(x)
+        zs, zs1, zs2 = self.structure.static_profile(x)
+        return ContactPoint(x=x, v=self.v, n=n, n1=n1, n2=n2, zs=zs, zs1=zs1, zs2=zs2)
+
+    def slack_terms(self, lr, slack: np.ndarray) -> None:
+        """Add the stiffness change of the slack droppers (correction to the taut line)."""
+        st = self.structure
+        idx = np.flatnonzero(slack)
+        if idx.size == 0:
+            return
+        k = st.dropper_tension_stiffness[idx] * (st.compression_ratio - 1.0)
+        e0 = st.dropper_static_elongation[idx]
+        ns = st.n
+        B = st.B[idx]
+        B = B.toarray() if hasattr(B, "toarray") else np.asarray(B)
+        for j in range(idx.size):
+            left = np.zeros(lr.n)
+            left[:ns] = B[j]
+            lr.add(("dropper", int(idx[j])), left, rK=k[j] * left)
+            lr.R -= k[j] * e0[j] * left
+
+    def dropper_slack(self, s: np.ndarray) -> np.ndarray:
+        st = self.structure
+        return (st.dropper_static_elongation + st.B @ s) < 0.0
+
+    def gap(self, state: State) -> float:
+        """Head height minus wire height under it [m] (< 0: separated)."""
+        cp = self.contact_point(state.t)
+        z, _ = cp.wire(state.s, state.sd)
+        return float(state.y[0] - z)
+
+    # -- to be implemented -----------------------------------------------------------------
+    def _step(self, state: State, h: float, in_contact: bool) -> State:  # pragma: no cover
+        raise NotImplementedError
+
+    def _accelerations(self, state: State, in_contact: bool) -> State:  # pragma: no cover
+        raise NotImplementedError
+
+    def _structure_mass_solve(self, b: np.ndarray) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    # -- the loop ----------------------------------------------------------------------------
+    def initial_state(self) -> State:
+        st, pan = self.structure, self.pan
+        cp = self.contact_point(0.0)
+        y, _ = pan.static_position(cp.zs)
+        zeros = np.zeros(st.n)
+        state = State(
+            t=0.0,
+            s=zeros.copy(),
+            sd=zeros.copy(),
+            sdd=zeros.copy(),
+            y=y,
+            yd=np.zeros(pan.n),
+            ydd=np.zeros(pan.n),
+            force=0.0,
+            in_contact=True,
+            slack=self.dropper_slack(zeros),
+        )
+        if self._compat:
+            state.yd[0] = self.v * cp.zs1
+        return self._accelerations(state, True)
+
+    def release(self, state: State) -> State:
+        """Contact lost: the head flies free from here."""
+        self.counters["contact_losses"] += 1
+        return self._accelerations(replace(state, in_contact=False, force=0.0), False)
+
+    def impact(self, state: State) -> State:
+        """Contact regained: inelastic impact of head on wire, then in contact."""
+        self.counters["contact_regains"] += 1
+        cp = self.contact_point(state.t)
+        _, zd = cp.wire(state.s, state.sd)
+        Minv_n = self._structure_mass_solve(cp.n)
+        P = impact_impulse(state.yd[0] - zd, self.pan.mass[0], float(cp.n @ Minv_n))
+        sd = state.sd + Minv_n * P
+        yd = state.yd.copy()
+        yd[0] -= P / self.pan.mass[0]
+        return self._accelerations(replace(state, sd=sd, yd=yd, in_contact=True), True)
+
+    def advance(self, state: State, h: float) -> State:
+        """One recorded step of length h, with contact events located inside it."""
+        new = self._step(state, h, state.in_contact)
+        if not self._compat:
+            return new
+        tiny = 1e-9 * h
+        if state.in_contact and new.force < 0.0:
+            theta = state.force / (state.force - new.force) if state.force > 0 else 0.0
+            sub = self._step(state, theta * h, True) if theta * h > tiny else state
+            sub = self.release(sub)
+            rest = (1.0 - theta) * h
+            return self._step(sub, rest, False) if rest > tiny else sub
+        if not state.in_contact:
+            g1 = self.gap(new)
+            if g1 >= 0.0:
+                g0 = self.gap(state)
+                theta = g0 / (g0 - g1) if g0 < 0 else 0.0
+                sub = self._step(state, theta * h, False) if theta * h > tiny else state
+                sub = self.impact(sub)
+                rest = (1.0 - theta) * h
+                new = self._step(sub, rest, True) if rest > tiny else sub
+                if new.force < 0.0:
+                    new = self.release(new)
+        return new
+
+    def run(self, observer=None, progress=None):
+        """Integrate from start_x to end_x; ``observer(state)`` is called at every step end."""
+        state = self.initial_state()
+        n_steps = int(np.ceil(self.t_end / self.dt - 1e-9))
+        if observer is not None:
+            observer(state)
+        scale = 1.0
+        for k in range(1, n_steps + 1):
+            h = min(self.dt, self.t_end - state.t)
+            if h <= 1e-12:
+                break
+            state = self.advance(state, h)
+            self.counters["steps"] += 1
+            self.counters["max_slack_droppers"] = max(
+                self.counters["max_slack_droppers"], int(state.slack.sum())
+            )
+            if self._compat and state.in_contact:
+                self.max_constraint_error = max(self.max_constraint_error, abs(self.gap(state)))
+            self._check(state, scale)
+            if observer is not None:
+                observer(state)
+            if progress is not None:
+                progress(k, n_steps)
+        return state
+
+    def _check(self, state: State, scale: float) -> None:
+        if not (
+            np.all(np.isfinite(state.s))
+            and np.all(np.isfinite(state.y))
+            and np.isfinite(state.force)
+        ):
+            raise SimulationError(
+                f"numerical blow-up at t = {state.t:.4f} s (x = "
+                f"{self.x_start + self.v * state.t:.2f} m): non-finite state; "
+                "reduce simulation.time_step"
+            )
+        if abs(state.y[0]) > 10.0 * scale:
+            raise SimulationError(
+                f"runaway at t = {state.t:.4f} s: pantograph head {state.y[0]:.2f} m from its "
+                "working height; the run is unstable (reduce simulation.time_step)"
+            )

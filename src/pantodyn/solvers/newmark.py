@@ -1,0 +1,221 @@
+r"""Implicit Newmark time integration of the coupled system (any Structure).
+
+Newmark's family (Newmark 1959; Hughes, *The Finite Element Method*, 2000, sec. 9.1):
+
+.. math::
+    Q_{n+1} = Q_n + h\dot Q_n + h^2[(\tfrac12-\beta)\ddot Q_n + \beta \ddot Q_{n+1}], \qquad
+    \dot Q_{n+1} = \dot Q_n + h[(1-\gamma)\ddot Q_n + \gamma \ddot Q_{n+1}]
+
+with the equations of motion satisfied at t_{n+1}. beta = 1/4, gamma = 1/2 (average
+acceleration, the default) is unconditionally stable for linear systems, second-order accurate
+and adds no numerical damping; gamma > 1/2 damps high frequencies at the cost of first-order
+accuracy. The time-varying coupling terms are evaluated at t_{n+1}. Each step solves
+``(K + a0 M + a1 C) Q = rhs`` with the constant base matrix factorised once per step size and
+the moving-contact and slack-dropper terms added by the Woodbury formula; the set of slack
+droppers (and, for penalty contact, whether the head touches) is iterated to consistency.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..contact.penalty import PenaltyContact
+from .base import SimulationError, Solver, State
+from .lowrank import LowRank, woodbury_solve
+
+
+def _banded_upper(A: sp.spmatrix):
+    """Upper band storage (for scipy.linalg.cholesky_banded) of a symmetric sparse matrix."""
+    A = sp.triu(A, format="coo")
+    u = int((A.col - A.row).max()) if A.nnz else 0
+    ab = np.zeros((u + 1, A.shape[0]))
+    ab[u + A.row - A.col, A.col] = A.data
+    return ab
+
+
+def structure_solver(A):
+    """A function b -> A^{-1} b for a structure matrix: banded Cholesky when A is sparse,
+    symmetric and positive definite (the FE matrices are, in their node-by-node DOF order),
+    sparse LU otherwise; dense LU for a dense (modal) matrix."""
+    if sp.issparse(A):
+        A = sp.csr_matrix(A)
+        if abs(A - A.T).max() <= 1e-12 * abs(A).max():
+            ab = _banded_upper(A)
+            if ab.shape[0] <= 64:
+                try:
+                    cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
+                    return lambda b: sla.cho_solve_banded((cb, False), b, check_finite=False)
+                except np.linalg.LinAlgError:
+                    pass
+        lu = spla.splu(sp.csc_matrix(A))
+        return lambda b: lu.solve(np.ascontiguousarray(b))
+    fac = sla.lu_factor(np.asarray(A), check_finite=False)
+    return lambda b: sla.lu_solve(fac, b, check_finite=False)
+
+
+class _BlockSolve:
+    """Solves with blockdiag(A_s, A_p): A_s from :func:`structure_solver`, A_p small dense."""
+
+    def __init__(self, A_s, A_p: np.ndarray):
+        self.ns = A_s.shape[0]
+        self._solve_s = structure_solver(A_s)
+        # the pantograph block has at most a few rows: an explicit inverse is the cheapest
+        self._inv_p = np.linalg.inv(A_p) if A_p.size else None
+
+    def __call__(self, b: np.ndarray) -> np.ndarray:
+        out = np.empty_like(b, dtype=float)
+        out[: self.ns] = self._solve_s(b[: self.ns])
+        if self._inv_p is not None:
+            out[self.ns :] = self._inv_p @ b[self.ns :]
+        return out
+
+
+class NewmarkSolver(Solver):
+    """Implicit Newmark on the structure's coordinates (FE or modal)."""
+
+    name = "newmark"
+
+    def __init__(self, *args, beta: float = 0.25, gamma: float = 0.5, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.beta, self.gamma = float(beta), float(gamma)
+        self._base_cache: dict = {}
+        self._mass_cache: dict = {}
+        st = self.structure
+        self._M_s_solve = _BlockSolve(st.M, np.zeros((0, 0)))
+
+    # -- matrices ---------------------------------------------------------------------------
+    def _pan_block(self, dofs):
+        p = self.pan
+        ix = np.ix_(dofs, dofs)
+        return p.mass[dofs], p.damping[ix], p.stiffness[ix]
+
+    def _coefficients(self, h: float):
+        b, g = self.beta, self.gamma
+        a0 = 1.0 / (b * h * h)
+        a1 = g / (b * h)
+        a2 = 1.0 / (b * h)
+        a3 = 1.0 / (2 * b) - 1.0
+        a4 = g / b - 1.0
+        a5 = h * (g / (2 * b) - 1.0)
+        return a0, a1, a2, a3, a4, a5
+
+    def _base(self, h: float, dofs: np.ndarray) -> _BlockSolve:
+        key = (round(h, 15), tuple(dofs))
+        if key not in self._base_cache:
+            if len(self._base_cache) > 8:
+                self._base_cache.pop(next(iter(self._base_cache)))
+            a0, a1, *_ = self._coefficients(h)
+            st = self.structure
+            A_s = st.K + a0 * st.M + a1 * st.C
+            m, c, k = self._pan_block(dofs)
+            A_p = k + a0 * np.diag(m) + a1 * c
+            self._base_cache[key] = _BlockSolve(A_s, A_p)
+        return self._base_cache[key]
+
+    def _mass_base(self, dofs: np.ndarray) -> _BlockSolve:
+        key = tuple(dofs)
+        if key not in self._mass_cache:
+            self._mass_cache[key] = _BlockSolve(self.structure.M, np.diag(self.pan.mass[dofs]))
+        return self._mass_cache[key]
+
+    def _structure_mass_solve(self, b: np.ndarray) -> np.ndarray:
+        return self._M_s_solve(b)
+
+    def _apply_base(self, which: str, v: np.ndarray, dofs) -> np.ndarray:
+        st = self.structure
+        ns = st.n
+        m, c, k = self._pan_block(dofs)
+        mat_s = {"M": st.M, "C": st.C, "K": st.K}[which]
+        mat_p = {"M": np.diag(m), "C": c, "K": k}[which]
+        out = np.empty(len(v))
+        out[:ns] = mat_s @ v[:ns]
+        out[ns:] = mat_p @ v[ns:]
+        return out
+
+    def _terms(self, cp, dofs, in_contact: bool, slack) -> LowRank:
+        lr = LowRank(self.structure.n + len(dofs))
+        self.law.add_terms(lr, cp, self.pan, self.structure.n, in_contact)
+        self.slack_terms(lr, slack)
+        return lr
+
+    def _pack(self, state: State, dofs):
+        return (
+            np.concatenate([state.s, state.y[dofs]]),
+            np.concatenate([state.sd, state.yd[dofs]]),
+            np.concatenate([state.sdd, state.ydd[dofs]]),
+        )
+
+    def _unpack(self, t, cp, Q, Qd, Qdd, dofs, in_contact, slack) -> State:
+        ns = self.structure.n
+        s, sd, sdd = Q[:ns], Qd[:ns], Qdd[:ns]
+        y, yd, ydd, force = self.law.pantograph_state(
+            cp, self.pan, s, sd, sdd, Q[ns:], Qd[ns:], Qdd[ns:], in_contact
+        )
+        return State(
+            t=t,
+            s=s,
+            sd=sd,
+            sdd=sdd,
+            y=y,
+            yd=yd,
+            ydd=ydd,
+            force=force,
+            in_contact=in_contact,
+            slack=slack,
+        )
+
+    # -- the two operations the loop needs ---------------------------------------------------
+    def _accelerations(self, state: State, in_contact: bool) -> State:
+        dofs = self.law.pan_dofs(self.pan, in_contact)
+        cp = self.contact_point(state.t)
+        Q, Qd, _ = self._pack(state, dofs)
+        lr = self._terms(cp, dofs, in_contact, state.slack)
+        rhs = (
+            lr.R
+            - self._apply_base("C", Qd, dofs)
+            - lr.apply("C", Qd)
+            - self._apply_base("K", Q, dofs)
+            - lr.apply("K", Q)
+        )
+        L, W = lr.matrices(1.0, 0.0, 0.0)
+        Qdd = woodbury_solve(self._mass_base(dofs), L, W, rhs)
+        return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
+
+    def _step(self, state: State, h: float, in_contact: bool) -> State:
+        a0, a1, a2, a3, a4, a5 = self._coefficients(h)
+        t1 = state.t + h
+        cp = self.contact_point(t1)
+        dofs = self.law.pan_dofs(self.pan, in_contact)
+        Qn, Qdn, Qddn = self._pack(state, dofs)
+        hM = a0 * Qn + a2 * Qdn + a3 * Qddn
+        hC = a1 * Qn + a4 * Qdn + a5 * Qddn
+        base_M = self._apply_base("M", hM, dofs)
+        base_C = self._apply_base("C", hC, dofs)
+        solve = self._base(h, dofs)
+        slack = state.slack
+        penalty = isinstance(self.law, PenaltyContact)
+        touching = state.in_contact if penalty else in_contact
+        ns = self.structure.n
+        for _ in range(self.max_dropper_iterations):
+            self.counters["dropper_iterations"] += 1
+            lr = self._terms(cp, dofs, touching, slack)
+            rhs = lr.R + base_M + lr.apply("M", hM) + base_C + lr.apply("C", hC)
+            L, W = lr.matrices(a0, a1, 1.0)
+            Q = woodbury_solve(solve, L, W, rhs)
+            Qdd = a0 * (Q - Qn) - a2 * Qdn - a3 * Qddn
+            Qd = Qdn + h * ((1.0 - self.gamma) * Qddn + self.gamma * Qdd)
+            new_slack = self.dropper_slack(Q[:ns])
+            new_touch = touching
+            if penalty:
+                new_touch = self.law.force(cp, Q[:ns], Qd[:ns], Q[ns], Qd[ns]) > 0.0
+            if np.array_equal(new_slack, slack) and new_touch == touching:
+                break
+            slack, touching = new_slack, new_touch
+        else:
+            self.counters["active_set_unsettled"] += 1
+        if not np.all(np.isfinite(Q)):
+            raise SimulationError(f"numerical blow-up at t = {t1:.4f} s: non-finite solution")
+        return self._unpack(t1, cp, Q, Qd, Qdd, dofs, touching, slack)

@@ -1,0 +1,164 @@
+"""The catenary as the solvers see it: matrices in some coordinates, and how to read them.
+
+Two kinds share one interface:
+
+- :func:`fe_structure` — the full FE model on its free DOFs (sparse matrices);
+- :func:`modal_structure` — a Galerkin projection on a basis (dense matrices), the seed's
+  method; the basis is mass-normalised so that its mass matrix is the identity.
+
+Both give the contact wire's displacement, slope and curvature at x as vectors ``n, n1, n2``
+with ``w(x) = n . s``, and the dropper elongation operator ``B`` with ``de = B s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..config.schema import Damping
+from ..fem import beam
+from ..fem.assembly import DOF_PER_NODE, WIRE_OFFSET
+from ..fem.damping import damping_matrix
+from ..fem.model import Catenary
+from ..fem.modes import wire_field
+
+
+@dataclass
+class Structure:
+    """Catenary matrices and readers in the solver's coordinates s.
+
+    Attributes
+    ----------
+    kind : "fe" or "modal"
+    M, C, K : (n_s, n_s) — sparse (fe) or dense (modal)
+    B : (n_droppers, n_s) — dropper elongation operator
+    support_rows : (n_supports, n_s) — contact-wire displacement at the masts
+    basis : (n_free, n_s) or None — FE free-DOF displacement = basis @ s (modal only)
+    """
+
+    kind: str
+    cat: Catenary
+    M: object
+    C: object
+    K: object
+    B: object
+    support_rows: object
+    basis: np.ndarray | None = None
+    _free_index: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def n(self) -> int:
+        return self.M.shape[0]
+
+    @property
+    def dropper_static_elongation(self) -> np.ndarray:
+        return self.cat.static.dropper_elongation
+
+    @property
+    def dropper_tension_stiffness(self) -> np.ndarray:
+        return self.cat.static.dropper_stiffness
+
+    @property
+    def compression_ratio(self) -> float:
+        return self.cat.compression_ratio
+
+    def contact_vectors(self, x: float):
+        """(n, n1, n2): contact-wire displacement, slope, curvature at x as linear forms."""
+        mesh = self.cat.mesh
+        e = int(np.clip(np.searchsorted(mesh.x, x, side="right") - 1, 0, mesh.n_nodes - 2))
+        h = mesh.x[e + 1] - mesh.x[e]
+        xi = (x - mesh.x[e]) / h
+        N, dN, ddN = beam.shape_functions(xi, h)
+        off = WIRE_OFFSET["contact_wire"]
+        dofs = np.array(
+            [
+                DOF_PER_NODE * e + off,
+                DOF_PER_NODE * e + off + 1,
+                DOF_PER_NODE * (e + 1) + off,
+                DOF_PER_NODE * (e + 1) + off + 1,
+            ]
+        )
+        idx = self._free_index[dofs]
+        ok = idx >= 0
+        idx = idx[ok]
+        shapes = np.stack([N[ok], dN[ok], ddN[ok]])  # (3, k)
+        if self.kind == "fe":
+            out = np.zeros((3, self.n))
+            out[:, idx] = shapes
+        else:
+            out = shapes @ self.basis[idx]
+        return out[0], out[1], out[2]
+
+    def static_profile(self, x: float):
+        """Static contact-wire height, slope and curvature at x [m, -, 1/m]."""
+        w, dw, ddw = wire_field(self.cat.mesh, self.cat.static.u, "contact_wire", x)
+        return float(w), float(dw), float(ddw)
+
+    def to_fe(self, s: np.ndarray) -> np.ndarray:
+        """FE free-DOF displacements of a state vector s."""
+        return s if self.basis is None else self.basis @ s
+
+
+def _free_index(cat: Catenary) -> np.ndarray:
+    idx = -np.ones(cat.n_dof, dtype=int)
+    idx[cat.free] = np.arange(len(cat.free))
+    return idx
+
+
+def _free_rows(cat: Catenary, dofs) -> sp.csr_matrix:
+    idx = _free_index(cat)[np.asarray(dofs)]
+    rows = np.flatnonzero(idx >= 0)
+    return sp.csr_matrix((np.ones(len(rows)), (rows, idx[rows])), shape=(len(dofs), len(cat.free)))
+
+
+def fe_structure(cat: Catenary, damping: Damping) -> Structure:
+    """The full FE model on its free DOFs."""
+    if damping.kind == "modal":
+        raise ValueError(
+            "damping.kind = 'modal' is defined on modes only: the direct solver needs "
+            "'rayleigh' or 'viscous' damping"
+        )
+    f = cat.free
+    C = damping_matrix(cat, damping)
+    return Structure(
+        kind="fe",
+        cat=cat,
+        M=cat.M[f][:, f].tocsr(),
+        C=C[f][:, f].tocsr(),
+        K=cat.K[f][:, f].tocsr(),
+        B=cat.B_droppers[:, f].tocsr(),
+        support_rows=_free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes)),
+        _free_index=_free_index(cat),
+    )
+
+
+def modal_structure(cat: Catenary, basis: np.ndarray, damping: Damping, omega=None) -> Structure:
+    """Galerkin projection of the FE model on a basis (n_free, m).
+
+    With modal damping, ``omega`` gives the basis' circular frequencies.
+    """
+    f = cat.free
+    Mf, Kf = cat.M[f][:, f], cat.K[f][:, f]
+    M = basis.T @ (Mf @ basis)
+    K = basis.T @ (Kf @ basis)
+    if damping.kind == "modal":
+        if omega is None:
+            raise ValueError("modal damping needs the basis' frequencies")
+        C = np.diag(2.0 * damping.ratio * np.asarray(omega))
+    else:
+        Cf = damping_matrix(cat, damping)[f][:, f]
+        C = basis.T @ (Cf @ basis)
+    rows = _free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes))
+    return Structure(
+        kind="modal",
+        cat=cat,
+        M=M,
+        C=C,
+        K=K,
+        B=np.asarray(cat.B_droppers[:, f] @ basis),
+        support_rows=np.asarray(rows @ basis),
+        basis=basis,
+        _free_index=_free_index(cat),
+    )
