@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from ..pantograph.lumped import LumpedPantograph
-from ..solvers.lowrank import LowRank
+
+if TYPE_CHECKING:
+    from ..solvers.lowrank import LowRank
 
 
 @dataclass(frozen=True)

@@ -20,11 +20,15 @@ the wire (an inelastic impact, see :func:`impact_impulse`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..pantograph.lumped import LumpedPantograph
-from ..solvers.lowrank import LowRank
 from .base import ContactPoint
+
+if TYPE_CHECKING:
+    from ..solvers.lowrank import LowRank
 
 
 class CompatibilityContact:

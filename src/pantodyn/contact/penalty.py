@@ -7,11 +7,15 @@ above the wire's surface) and ``g' = y_0' - z_w'``. The head is always an unknow
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..pantograph.lumped import LumpedPantograph
-from ..solvers.lowrank import LowRank
 from .base import ContactPoint
+
+if TYPE_CHECKING:
+    from ..solvers.lowrank import LowRank
 
 
 class PenaltyContact:

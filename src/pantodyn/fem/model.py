@@ -285,3 +285,79 @@ def _fixed_support_reactions(cfg, s_dofs, fixed, anchor_force) -> np.ndarray:
         if hit.size:
             out[j] = anchor_force[hit[0]]
     return out
+
+
+def single_wire(
+    length: float,
+    wire: Wire,
+    element_length: float,
+    damping_beta: float = 0.0,
+) -> tuple[Catenary, Damping]:  # noqa: F821
+    """A single straight, weightless tensioned wire pinned at both ends, as a Catenary.
+
+    For verification against closed forms (moving loads on strings and beams): the contact
+    wire is the given wire on ``[0, length]``; every messenger DOF is constrained; there are no
+    droppers, supports or steady arms, and the static state is the straight wire (u = 0).
+    Returns the Catenary and a matching Rayleigh damping (stiffness-proportional beta [s]).
+    """
+    from ..catenary.geometry import LineGeometry
+    from ..config.schema import Damping
+
+    geom = LineGeometry(
+        support_x=np.array([0.0, float(length)]),
+        dropper_x=np.zeros(0),
+        dropper_span=np.zeros(0, dtype=int),
+        x_start=0.0,
+        x_end=float(length),
+        system_height=1.0,
+        dropper_design_z=np.zeros(0),
+        span_presag=(),
+    )
+    mesh = asm.build_mesh(geom, element_length)
+    n = mesh.n_dof
+    nodes = np.arange(mesh.n_nodes)
+    dead = Wire(tension=1.0, linear_mass=1.0, bending_stiffness=0.0)
+    K_wires, M, C_visc = asm.assemble_wires(mesh, dead, wire)
+    fixed = np.unique(
+        np.concatenate(
+            [
+                mesh.dof("messenger", nodes),
+                mesh.dof("messenger", nodes, slope=True),
+                mesh.dof("contact_wire", [0, mesh.n_nodes - 1]),
+            ]
+        )
+    )
+    free = np.setdiff1d(np.arange(n), fixed)
+    zero = sp.csr_matrix((n, n))
+    static = StaticState(
+        u=np.zeros(n),
+        dropper_length=np.zeros(0),
+        dropper_unstretched_length=np.zeros(0),
+        dropper_tension=np.zeros(0),
+        dropper_stiffness=np.ones(0),
+        support_force=np.zeros(2),
+        steady_arm_force=np.zeros(2),
+        anchor_force=np.zeros(len(fixed)),
+        residual=0.0,
+        iterations=0,
+        max_height_error=0.0,
+    )
+    cat = Catenary(
+        geometry=geom,
+        mesh=mesh,
+        free=free,
+        fixed=fixed,
+        M=M,
+        K_wires=K_wires,
+        K_ground=zero,
+        K_droppers=zero,
+        C_viscous=C_visc,
+        B_droppers=sp.csr_matrix((0, n)),
+        f_gravity=np.zeros(n),
+        f_preload=np.zeros(n),
+        compression_ratio=0.0,
+        static=static,
+        messenger=dead,
+        contact_wire=wire,
+    )
+    return cat, Damping(kind="rayleigh", alpha=0.0, beta=damping_beta)

@@ -1,0 +1,214 @@
+"""The whole pipeline: config -> catenary -> statics -> solver -> record -> statistics -> Result.
+
+:func:`simulate` is what the CLI, the tests and the sweeps call.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .analysis import analysis_window, lowpass, statistics_from_record
+from .config import ConfigError, ModelConfig, load_config
+from .constants import KMH
+from .contact import CompatibilityContact, PenaltyContact
+from .fem.model import build_catenary
+from .pantograph.lumped import lumped_pantograph
+from .results import Result
+from .solvers.base import SimulationError
+from .solvers.registry import SOLVERS, make_solver
+
+#: the head must cross an element in at least this many steps (element crossings make the
+#: compatibility force ripple at v/h; coarser steps make the contact chatter)
+MIN_STEPS_PER_ELEMENT = 2
+
+
+def _resolve(config, speed_kmh, solver, contact) -> ModelConfig:
+    cfg = config if isinstance(config, ModelConfig) else load_config(config)
+    updates = {}
+    if speed_kmh is not None:
+        updates["simulation.speed_kmh"] = speed_kmh
+    if solver is not None:
+        updates["simulation.solver"] = solver
+    if contact is not None:
+        updates["contact.law"] = contact
+    return load_config(cfg, updates) if updates else cfg
+
+
+def check_run(cfg: ModelConfig) -> None:
+    """Reject a run that cannot be meaningful, with one line naming the value."""
+    sim = cfg.simulation
+    v = sim.speed_kmh * KMH
+    cw = cfg.contact_wire
+    c = np.sqrt(cw.tension / cw.linear_mass)
+    if v >= c:
+        raise ConfigError(
+            f"simulation.speed_kmh = {sim.speed_kmh:g}: at or above the contact wire's wave "
+            f"speed {c / KMH:.1f} km/h (sqrt(T/rhoA) = {c:.1f} m/s); must be below it"
+        )
+    if sim.solver not in SOLVERS:
+        raise ConfigError(f"simulation.solver = {sim.solver!r}: allowed {', '.join(SOLVERS)}")
+    h = cfg.mesh.element_length
+    if v * sim.time_step > h / MIN_STEPS_PER_ELEMENT:
+        raise ConfigError(
+            f"simulation.time_step = {sim.time_step:g} s: too coarse for mesh.element_length = "
+            f"{h:g} m at {sim.speed_kmh:g} km/h (the head must take at least "
+            f"{MIN_STEPS_PER_ELEMENT} steps per element: dt <= "
+            f"{h / MIN_STEPS_PER_ELEMENT / v:.3g} s)"
+        )
+    if cfg.contact.law == "compatibility" and min(cw.bending_stiffness, 1e300) <= 0.0:
+        raise ConfigError(
+            "contact_wire.bending_stiffness = 0: the compatibility contact law needs EI > 0 "
+            "(on a string the constrained problem is singular)"
+        )
+    a, b, c0 = cfg.pantograph.aerodynamic
+    s = sim.speed_kmh
+    uplift = cfg.pantograph.static_uplift_force + a * s * s + b * s + c0
+    if uplift <= 0.0:
+        raise ConfigError(
+            f"pantograph: the uplift force at {s:g} km/h is {uplift:.2f} N; the pantograph "
+            "would never touch the wire (static_uplift_force + aerodynamic must be > 0)"
+        )
+    n = cfg.line.spans
+    if any(not 1 <= k <= n for k in cfg.analysis.spans):
+        raise ConfigError(f"analysis.spans = {cfg.analysis.spans}: spans are 1..{n}")
+
+
+def simulate(
+    config: str | Path | ModelConfig,
+    speed_kmh: float | None = None,
+    solver: str | None = None,
+    contact: str | None = None,
+    progress=None,
+) -> Result:
+    """Run one pantograph along the line and return its Result.
+
+    Parameters
+    ----------
+    config : preset name, TOML path or ModelConfig
+    speed_kmh : float, optional — overrides simulation.speed_kmh [km/h]
+    solver : 'direct-newmark' or 'modal-rk4', optional — overrides simulation.solver
+    contact : 'compatibility' or 'penalty', optional — overrides contact.law
+    progress : callable(done, total), optional — called after every step
+
+    Raises
+    ------
+    ConfigError — inputs that cannot give a meaningful run
+    StaticsError — a line that cannot hold its design profile
+    SimulationError — a numerical blow-up
+    """
+    cfg = _resolve(config, speed_kmh, solver, contact)
+    check_run(cfg)
+    timings = {}
+    t0 = time.perf_counter()
+    cat = build_catenary(cfg)
+    timings["build_statics_s"] = time.perf_counter() - t0
+    geom = cat.geometry
+    sim = cfg.simulation
+    v = sim.speed_kmh * KMH
+    x_start = geom.support_x[0] if sim.start_x is None else sim.start_x
+    x_end = geom.support_x[-1] if sim.end_x is None else sim.end_x
+    for name, x in (("simulation.start_x", x_start), ("simulation.end_x", x_end)):
+        if not geom.x_start <= x <= geom.x_end:
+            raise ConfigError(
+                f"{name} = {x:g}: must lie on the line [{geom.x_start:g}, {geom.x_end:g}] m"
+            )
+    window = analysis_window(geom.support_x, cfg.analysis.spans)
+    pan = lumped_pantograph(cfg.pantograph, sim.speed_kmh)
+    law = (
+        CompatibilityContact()
+        if cfg.contact.law == "compatibility"
+        else PenaltyContact(cfg.contact.stiffness, cfg.contact.damping)
+    )
+    t0 = time.perf_counter()
+    try:
+        engine = make_solver(
+            sim.solver, cfg, cat, pan, law, speed=v, x_start=x_start, x_end=x_end, window=window
+        )
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    timings["basis_s"] = time.perf_counter() - t0
+
+    n_steps = int(np.ceil(engine.t_end / engine.dt - 1e-9))
+    n_rec = n_steps + 1
+    n_sup = len(geom.support_x)
+    rec_t = np.zeros(n_rec)
+    rec_f = np.zeros(n_rec)
+    rec_y = np.zeros((n_rec, pan.n))
+    rec_c = np.zeros(n_rec, dtype=bool)
+    rec_u = np.zeros((n_rec, n_sup))
+    rows = engine.structure.support_rows
+    count = [0]
+
+    def observer(state):
+        k = count[0]
+        if k >= n_rec:
+            return
+        rec_t[k] = state.t
+        rec_f[k] = state.force
+        rec_y[k] = state.y
+        rec_c[k] = state.in_contact
+        rec_u[k] = rows @ state.s
+        count[0] = k + 1
+
+    t0 = time.perf_counter()
+    engine.run(observer=observer, progress=progress)
+    timings["dynamics_s"] = time.perf_counter() - t0
+    k = count[0]
+    rec_t, rec_f, rec_y, rec_c, rec_u = rec_t[:k], rec_f[:k], rec_y[:k], rec_c[:k], rec_u[:k]
+    position = x_start + v * rec_t
+
+    t0 = time.perf_counter()
+    an = cfg.analysis
+    filtered = lowpass(rec_t, rec_f, an.cutoff_hz, an.filter_order)
+    stats = statistics_from_record(
+        rec_t,
+        position,
+        rec_f,
+        rec_c,
+        rec_u,
+        geom.support_x,
+        spans=an.spans,
+        cutoff_hz=an.cutoff_hz,
+        order=an.filter_order,
+        loss_threshold=an.loss_threshold,
+    )
+    timings["post_s"] = time.perf_counter() - t0
+    settings = {
+        "solver": sim.solver,
+        "contact_law": cfg.contact.law,
+        "time_step_s": sim.time_step,
+        "speed_m_s": v,
+        "x_start_m": float(x_start),
+        "x_end_m": float(x_end),
+        "analysis_window_m": [float(window[0]), float(window[1])],
+        "n_dof": int(cat.n_dof),
+        "n_free_dof": int(len(cat.free)),
+        "basis_size": int(getattr(engine, "basis_size", engine.structure.n)),
+        "max_constraint_error_m": float(engine.max_constraint_error),
+        "pantodyn_version": __version__,
+        "timings_s": timings,
+    }
+    return Result(
+        time=rec_t,
+        position=position,
+        contact_force=rec_f,
+        contact_force_filtered=filtered,
+        head_displacement=rec_y[:, 0],
+        in_contact=rec_c,
+        pantograph_displacement=rec_y,
+        support_uplift=rec_u,
+        support_x=geom.support_x,
+        statistics=stats,
+        config=cfg,
+        solver_settings=settings,
+        status="ok",
+        message="",
+        counters=dict(engine.counters),
+    )
+
+
+__all__ = ["SimulationError", "check_run", "simulate"]

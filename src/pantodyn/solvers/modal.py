@@ -1,0 +1,183 @@
+r"""The seed's method: Galerkin on FE modes (plus optional static corrections), fixed-step RK4.
+
+Basis. The modes of the taut line below ``modal.max_freq`` (mass-normalised, from
+:func:`pantodyn.fem.modes.compute_modes`), optionally enriched with static correction vectors:
+
+- ``droppers``: one attachment vector per dropper, ``K^{-1} B_i^T``, the line's static response
+  to a pair of unit forces stretching dropper i; it represents a released dropper's stretch,
+  which the lowest modes of the taut line do poorly;
+- ``droppers+contact``: also the static responses to a unit force and a unit moment at every
+  contact-wire node of the analysis section, which represent the moving contact load.
+
+The enriched span is orthonormalised by a Rayleigh-Ritz step (the reduced eigenproblem), so the
+basis stays mass-normalised with diagonal stiffness. The nonlinear dropper law enters as a
+correction of the taut-line stiffness for the slack droppers only, projected on the basis.
+
+Time integration: the classical fourth-order Runge-Kutta method on the first-order form,
+with the contact mode (in contact or not) fixed within a step and the dropper law evaluated at
+every stage. RK4 is conditionally stable: ``omega_max * dt < 2.78`` for an undamped mode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ..fem.model import Catenary
+from ..fem.modes import compute_modes
+from .base import SimulationError, Solver, State
+from .lowrank import LowRank, woodbury_solve
+from .newmark import structure_solver
+
+#: stability limit of classical RK4 on the imaginary axis, |lambda dt| < 2*sqrt(2)
+RK4_STABILITY = 2.0 * np.sqrt(2.0)
+
+
+def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window=None):
+    """Basis (n_free, m) and its circular frequencies (m,) [rad/s].
+
+    Parameters
+    ----------
+    max_freq : float [Hz] — modes of the taut line below this frequency
+    correction : 'none', 'droppers' or 'droppers+contact'
+    window : (x_lo, x_hi) [m] — where the contact corrections go (droppers+contact)
+    """
+    modes = compute_modes(cat, max_freq=max_freq)
+    phi = modes.vectors[cat.free]
+    if correction == "none":
+        return phi, modes.omega
+    M, K = cat.free_matrices()
+    free_index = -np.ones(cat.n_dof, dtype=int)
+    free_index[cat.free] = np.arange(len(cat.free))
+    loads = [cat.B_droppers[:, cat.free].toarray().T]
+    if correction == "droppers+contact":
+        mesh = cat.mesh
+        lo, hi = window if window is not None else (mesh.x[0], mesh.x[-1])
+        nodes = np.flatnonzero((mesh.x >= lo) & (mesh.x <= hi))
+        for slope in (False, True):
+            idx = free_index[mesh.dof("contact_wire", nodes, slope=slope)]
+            idx = idx[idx >= 0]
+            unit = np.zeros((len(cat.free), len(idx)))
+            unit[idx, np.arange(len(idx))] = 1.0
+            loads.append(unit)
+    F = np.hstack(loads)
+    lu = spla.splu(K.tocsc())
+    psi = lu.solve(F)
+    V = np.hstack([phi, psi])
+    # Rayleigh-Ritz: M-orthonormalise (dropping near-dependent directions), then diagonalise K
+    Mr = V.T @ (M @ V)
+    d, U = np.linalg.eigh(Mr)
+    keep = d > 1e-10 * d.max()
+    T = U[:, keep] / np.sqrt(d[keep])
+    W = V @ T
+    Kr = W.T @ (K @ W)
+    Kr = 0.5 * (Kr + Kr.T)
+    w2, X = np.linalg.eigh(Kr)
+    return W @ X, np.sqrt(np.maximum(w2, 0.0))
+
+
+class RK4Solver(Solver):
+    """Fixed-step classical RK4 on a modal structure."""
+
+    name = "rk4"
+
+    def __init__(self, *args, omega_max: float | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        st = self.structure
+        self._M_solve = structure_solver(st.M)
+        if omega_max is not None and omega_max * self.dt > RK4_STABILITY:
+            raise SimulationError(
+                f"simulation.time_step = {self.dt:g} s is too coarse for RK4 on this basis: its "
+                f"highest frequency {omega_max / (2 * np.pi):.1f} Hz needs dt < "
+                f"{RK4_STABILITY / omega_max:.3g} s (or lower modal.max_freq)"
+            )
+        self._mass_cache: dict = {}
+
+    def _structure_mass_solve(self, b: np.ndarray) -> np.ndarray:
+        return self._M_solve(b)
+
+    def _mass_solve(self, dofs):
+        key = tuple(dofs)
+        if key not in self._mass_cache:
+            inv_p = np.diag(1.0 / self.pan.mass[dofs]) if len(dofs) else None
+            ns = self.structure.n
+
+            def solve(b, inv_p=inv_p):
+                out = np.empty_like(b, dtype=float)
+                out[:ns] = self._M_solve(b[:ns])
+                if inv_p is not None:
+                    out[ns:] = inv_p @ b[ns:]
+                return out
+
+            self._mass_cache[key] = solve
+        return self._mass_cache[key]
+
+    def _deriv(self, t, Q, Qd, dofs, in_contact):
+        st, p = self.structure, self.pan
+        ns = st.n
+        cp = self.contact_point(t)
+        slack = self.dropper_slack(Q[:ns])
+        lr = LowRank(len(Q))
+        self.law.add_terms(lr, cp, p, ns, in_contact)
+        self.slack_terms(lr, slack)
+        ix = np.ix_(dofs, dofs)
+        rhs = lr.R - lr.apply("C", Qd) - lr.apply("K", Q)
+        rhs[:ns] -= st.C @ Qd[:ns] + st.K @ Q[:ns]
+        rhs[ns:] -= p.damping[ix] @ Qd[ns:] + p.stiffness[ix] @ Q[ns:]
+        L, W = lr.matrices(1.0, 0.0, 0.0)
+        Qdd = woodbury_solve(self._mass_solve(dofs), L, W, rhs)
+        return Qdd, cp, slack
+
+    def _pack(self, state: State, dofs):
+        return (
+            np.concatenate([state.s, state.y[dofs]]),
+            np.concatenate([state.sd, state.yd[dofs]]),
+        )
+
+    def _make_state(self, t, Q, Qd, dofs, in_contact) -> State:
+        ns = self.structure.n
+        Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, in_contact)
+        touching = in_contact
+        force_check = getattr(self.law, "force", None)
+        if force_check is not None and self.law.name == "penalty":
+            touching = force_check(cp, Q[:ns], Qd[:ns], Q[ns], Qd[ns]) > 0.0
+            if touching != in_contact:
+                Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, touching)
+        y, yd, ydd, force = self.law.pantograph_state(
+            cp, self.pan, Q[:ns], Qd[:ns], Qdd[:ns], Q[ns:], Qd[ns:], Qdd[ns:], touching
+        )
+        return State(
+            t=t,
+            s=Q[:ns].copy(),
+            sd=Qd[:ns].copy(),
+            sdd=Qdd[:ns].copy(),
+            y=y,
+            yd=yd,
+            ydd=ydd,
+            force=force,
+            in_contact=touching,
+            slack=slack,
+        )
+
+    def _accelerations(self, state: State, in_contact: bool) -> State:
+        dofs = self.law.pan_dofs(self.pan, in_contact)
+        Q, Qd = self._pack(state, dofs)
+        return self._make_state(state.t, Q, Qd, dofs, in_contact)
+
+    def _step(self, state: State, h: float, in_contact: bool) -> State:
+        dofs = self.law.pan_dofs(self.pan, in_contact)
+        Q, Qd = self._pack(state, dofs)
+        t = state.t
+        a1, _, _ = self._deriv(t, Q, Qd, dofs, in_contact)
+        v1 = Qd
+        a2, _, _ = self._deriv(t + h / 2, Q + h / 2 * v1, Qd + h / 2 * a1, dofs, in_contact)
+        v2 = Qd + h / 2 * a1
+        a3, _, _ = self._deriv(t + h / 2, Q + h / 2 * v2, Qd + h / 2 * a2, dofs, in_contact)
+        v3 = Qd + h / 2 * a2
+        a4, _, _ = self._deriv(t + h, Q + h * v3, Qd + h * a3, dofs, in_contact)
+        v4 = Qd + h * a3
+        Q1 = Q + h / 6 * (v1 + 2 * v2 + 2 * v3 + v4)
+        Qd1 = Qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        if not (np.all(np.isfinite(Q1)) and np.all(np.isfinite(Qd1))):
+            raise SimulationError(f"numerical blow-up at t = {t + h:.4f} s: non-finite state")
+        return self._make_state(t + h, Q1, Qd1, dofs, in_contact)

@@ -1,0 +1,60 @@
+"""Solvers by name: each entry builds its structure (FE or modal) and its integrator."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config.schema import ModelConfig
+from ..fem.model import Catenary
+from ..pantograph.lumped import LumpedPantograph
+from .base import Solver
+from .modal import RK4Solver, modal_basis
+from .newmark import NewmarkSolver
+from .structure import fe_structure, modal_structure
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    name: str
+    description: str
+
+
+SOLVERS = {
+    "direct-newmark": SolverInfo(
+        "direct-newmark", "implicit Newmark on the full FE model (the reference)"
+    ),
+    "modal-rk4": SolverInfo(
+        "modal-rk4", "Galerkin on FE modes (+ static corrections), fixed-step RK4 (the seed's)"
+    ),
+}
+
+
+def make_solver(
+    name: str,
+    cfg: ModelConfig,
+    cat: Catenary,
+    pan: LumpedPantograph,
+    contact,
+    *,
+    speed: float,
+    x_start: float,
+    x_end: float,
+    window=None,
+) -> Solver:
+    """Build the named solver with its structure; returns the ready-to-run solver."""
+    sim = cfg.simulation
+    common = dict(speed=speed, time_step=sim.time_step, x_start=x_start, x_end=x_end)
+    if name == "direct-newmark":
+        st = fe_structure(cat, cfg.damping)
+        return NewmarkSolver(
+            st, pan, contact, beta=sim.newmark_beta, gamma=sim.newmark_gamma, **common
+        )
+    if name == "modal-rk4":
+        basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
+        st = modal_structure(cat, basis, cfg.damping, omega=omega)
+        solver = RK4Solver(st, pan, contact, omega_max=float(np.max(omega)), **common)
+        solver.basis_size = basis.shape[1]
+        return solver
+    raise ValueError(f"simulation.solver = {name!r}: allowed {', '.join(SOLVERS)}")
