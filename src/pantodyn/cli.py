@@ -93,7 +93,52 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="how many mode shapes --plot draws (default 4)",
     )
+    p = sub.add_parser("run", help="run a pantograph along the line; statistics, result.nc, plots")
+    _add_model_args(p)
+    _add_run_args(p)
+    p.add_argument(
+        "-o",
+        "--out",
+        default="out",
+        metavar="DIR",
+        help="folder for result.nc and the plots (default: out)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="write result.nc only")
+
+    p = sub.add_parser("validate", help="EN 50318:2002 check at 250 and 300 km/h (PASS/FAIL)")
+    _add_model_args(p)
+    _add_run_args(p, speed=False)
+    p.add_argument(
+        "--speeds",
+        default="250,300",
+        metavar="KMH,KMH",
+        help="speeds to check, from the standard's table (default: 250,300)",
+    )
+    p.add_argument("-o", "--out", metavar="DIR", help="also write each run's result.nc here")
+
+    p = sub.add_parser("plot", help="redraw the figures from a results file")
+    p.add_argument("result", help="a result.nc written by 'pantodyn run'")
+    p.add_argument("-o", "--out", metavar="DIR", help="folder for the plots (default: beside it)")
     return parser
+
+
+def _add_run_args(p: argparse.ArgumentParser, speed: bool = True) -> None:
+    if speed:
+        p.add_argument(
+            "--speed",
+            type=float,
+            metavar="KMH",
+            help="running speed [km/h] (default: simulation.speed_kmh)",
+        )
+    p.add_argument(
+        "--solver",
+        choices=["direct-newmark", "modal-rk4"],
+        help="time integrator (default: simulation.solver)",
+    )
+    p.add_argument(
+        "--contact", choices=["compatibility", "penalty"], help="contact law (default: contact.law)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _print_json(data) -> None:
@@ -290,11 +335,188 @@ def cmd_modes(args) -> int:
     return 0
 
 
-COMMANDS = {"presets": cmd_presets, "show": cmd_show, "statics": cmd_statics, "modes": cmd_modes}
+def _simulate(cfg, speed, args, label: str):
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from .simulation import simulate
+
+    if args.quiet or args.json:
+        return simulate(cfg, speed_kmh=speed, solver=args.solver, contact=args.contact)
+    err = Console(stderr=True)
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeRemainingColumn(),
+        console=err,
+        transient=True,
+    ) as bar:
+        task = bar.add_task(label, total=100)
+        last = [-1]
+
+        def progress(done, total):
+            pct = int(100 * done / total)
+            if pct != last[0]:
+                last[0] = pct
+                bar.update(task, completed=pct)
+
+        return simulate(
+            cfg, speed_kmh=speed, solver=args.solver, contact=args.contact, progress=progress
+        )
+
+
+def _stats_table(title: str, columns: list[str], rows: list[list[str]]) -> Table:
+    t = Table(title=title, header_style="bold")
+    for i, col in enumerate(columns):
+        t.add_column(col, justify="left" if i == 0 else "right")
+    for r in rows:
+        t.add_row(*r)
+    return t
+
+
+def cmd_run(args) -> int:
+    from pathlib import Path
+
+    from .standards import STATISTIC_LABELS
+
+    cfg = load_config(args.config, args.overrides)
+    speed = args.speed if args.speed is not None else cfg.simulation.speed_kmh
+    result = _simulate(cfg, speed, args, f"{cfg.meta.name} at {speed:g} km/h")
+    out = Path(args.out)
+    path = result.write_netcdf(out / "result.nc")
+    plots = []
+    if not args.no_plots:
+        from .plotting import plot_result
+
+        plots = [str(p) for p in plot_result(result, out)]
+    timings = result.solver_settings.get("timings_s", {})
+    simulated = float(result.time[-1])
+    wall = sum(timings.values())
+    if args.json:
+        _print_json(
+            {
+                "statistics": result.statistics,
+                "result": str(path),
+                "plots": plots,
+                "counters": result.counters,
+                "solver_settings": result.solver_settings,
+            }
+        )
+        return 0
+    con = _console()
+    rows = [
+        [STATISTIC_LABELS[k][0], STATISTIC_LABELS[k][1], f"{v:.2f}"]
+        for k, v in result.statistics.items()
+    ]
+    lo, hi = result.solver_settings["analysis_window_m"]
+    con.print(
+        _stats_table(
+            f"{cfg.meta.name}, {speed:g} km/h, {result.solver_settings['solver']}, "
+            f"{result.solver_settings['contact_law']} contact; 0-{cfg.analysis.cutoff_hz:g} Hz, "
+            f"x = {lo:g}..{hi:g} m",
+            ["statistic", "unit", "value"],
+            rows,
+        )
+    )
+    c = result.counters
+    con.print(
+        f"{c['steps']} steps of {cfg.simulation.time_step:g} s; contact lost "
+        f"{c['contact_losses']} times; up to {c['max_slack_droppers']} slack droppers; "
+        f"wall {wall:.1f} s for {simulated:.2f} s simulated "
+        f"(real-time factor {simulated / max(wall, 1e-9):.3f})"
+    )
+    con.print(f"wrote {path}" + (f" and {len(plots)} plots" if plots else ""))
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from pathlib import Path
+
+    from .standards import EN50318_2002, STATISTIC_LABELS, validation_cells
+
+    cfg = load_config(args.config, args.overrides)
+    try:
+        speeds = [float(s) for s in args.speeds.split(",") if s.strip()]
+    except ValueError:
+        raise UserError(f"--speeds = {args.speeds!r}: give speeds in km/h like 250,300") from None
+    bad = [s for s in speeds if int(s) not in EN50318_2002 or s != int(s)]
+    if bad or not speeds:
+        raise UserError(
+            f"--speeds = {args.speeds!r}: EN 50318:2002 gives ranges at "
+            f"{', '.join(str(k) for k in EN50318_2002)} km/h only"
+        )
+    by_speed = {}
+    for speed in speeds:
+        result = _simulate(cfg, speed, args, f"{cfg.meta.name} at {speed:g} km/h")
+        by_speed[int(speed)] = result.statistics
+        if args.out:
+            result.write_netcdf(Path(args.out) / f"result_{int(speed)}kmh.nc")
+    cells = validation_cells(by_speed)
+    passed = all(c["pass"] for c in cells)
+    if args.json:
+        _print_json(cells)
+        return 0 if passed else EXIT_FAILED
+    con = _console()
+    rows = []
+    for c in cells:
+        label, unit = STATISTIC_LABELS[c["statistic"]]
+        lo, hi = c["range"]
+        seed = "" if c["seed"] is None else f"{c['seed']:.2f}"
+        rows.append(
+            [
+                f"{label} [{unit}]",
+                f"{c['speed_kmh']:g}",
+                f"{lo:g} - {hi:g}",
+                f"{c['value']:.2f}",
+                "PASS" if c["pass"] else "FAIL",
+                seed,
+            ]
+        )
+    con.print(
+        _stats_table(
+            f"EN 50318:2002 check of {cfg.meta.name} ({args.solver or cfg.simulation.solver})",
+            ["statistic", "km/h", "range", "pantodyn", "", "seed Table 2"],
+            rows,
+        )
+    )
+    n_fail = sum(not c["pass"] for c in cells)
+    con.print("all cells PASS" if passed else f"{n_fail} of {len(cells)} cells FAIL")
+    return 0 if passed else EXIT_FAILED
+
+
+def cmd_plot(args) -> int:
+    from pathlib import Path
+
+    from .plotting import plot_result
+    from .results import load_result
+
+    path = Path(args.result)
+    if not path.is_file():
+        raise UserError(f"plot: no such results file '{path}'")
+    try:
+        result = load_result(path)
+    except (OSError, ValueError, KeyError) as exc:
+        raise UserError(f"plot: '{path}' is not a pantodyn results file ({exc})") from None
+    out = Path(args.out) if args.out else path.parent
+    for p in plot_result(result, out):
+        _console().print(f"wrote {p}")
+    return 0
+
+
+COMMANDS = {
+    "presets": cmd_presets,
+    "show": cmd_show,
+    "statics": cmd_statics,
+    "modes": cmd_modes,
+    "run": cmd_run,
+    "validate": cmd_validate,
+    "plot": cmd_plot,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
     from .fem.statics import StaticsError
+    from .solvers.base import SimulationError
 
     args = build_parser().parse_args(argv)
     try:
@@ -305,7 +527,7 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return EXIT_BAD_INPUT
-    except StaticsError as exc:
+    except (StaticsError, SimulationError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         return EXIT_FAILED
     except BrokenPipeError:  # e.g. piped into head

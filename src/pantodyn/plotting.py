@@ -20,6 +20,31 @@ CONTACT_COLOR = "tab:red"
 DROPPER_COLOR = "0.55"
 
 
+def _inner_range(result, values) -> tuple[float, float]:
+    """y-limits from the spans away from the line's ends, where anchors can spike the force.
+
+    Both wires are anchored at the ends; a head that reaches an anchor with the wire lifted is
+    pulled down hard there. Those end spikes are real for the model but would flatten the plot.
+    """
+    sx = np.asarray(result.support_x)
+    x = np.asarray(result.position)
+    inner = (x >= sx[1]) & (x <= sx[-2]) if len(sx) >= 4 else np.ones(len(x), dtype=bool)
+    v = np.asarray(values)[inner]
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return -1.0, 1.0
+    lo, hi = float(min(v.min(), 0.0)), float(v.max())
+    pad = 0.08 * (hi - lo or 1.0)
+    return lo - pad, hi + pad
+
+
+def _public_mode(path: str) -> None:
+    """Give a file written through mkstemp (mode 0600) the usual mode under the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 def save_figure(fig, path: str | Path) -> Path:
     """Write a figure atomically (a temporary file in the same folder, then renamed)."""
     path = Path(path)
@@ -27,7 +52,8 @@ def save_figure(fig, path: str | Path) -> Path:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=130, bbox_inches="tight")
+        fig.savefig(tmp, dpi=130, bbox_inches="tight", format=path.suffix[1:] or "png")
+        _public_mode(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -190,6 +216,8 @@ def plot_result(result: Result, out_dir: str | Path, prefix: str = "") -> list[P
         ax.axhline(stats["mean"], color="k", ls="--", lw=0.9, label=f"mean {stats['mean']:.1f} N")
     _decorate_line(ax, result, window)
     ax.set_ylabel("contact force [N]")
+    lo, hi = _inner_range(result, result.contact_force)
+    ax.set_ylim(lo, hi)
     if stats:
         keys = [
             ("std", "σ", "N"),

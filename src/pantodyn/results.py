@@ -71,6 +71,13 @@ _VARIABLES: dict[str, tuple[tuple[str, ...], str, str]] = {
 _BOOL_VARIABLES = ("in_contact",)
 
 
+def _public_mode(path: str) -> None:
+    """Give a file written through mkstemp (mode 0600) the usual mode under the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 def _json_default(value: Any) -> Any:
     """Make numpy scalars and arrays JSON-able; anything else is an error."""
     if isinstance(value, np.generic):
@@ -254,6 +261,7 @@ class Result:
         os.close(fd)
         try:
             dataset.to_netcdf(tmp, engine=NETCDF_ENGINE, format="NETCDF4")
+            _public_mode(tmp)
             os.replace(tmp, path)
         finally:
             if os.path.exists(tmp):
