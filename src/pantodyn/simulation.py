@@ -117,6 +117,11 @@ def simulate(
                 f"{name} = {x:g}: must lie on the line [{geom.x_start:g}, {geom.x_end:g}] m"
             )
     window = analysis_window(geom.support_x, cfg.analysis.spans)
+    if window[0] < min(x_start, x_end) or window[1] > max(x_start, x_end):
+        raise ConfigError(
+            f"analysis.spans = {cfg.analysis.spans}: the section {window[0]:g}..{window[1]:g} m "
+            f"is not inside the run {x_start:g}..{x_end:g} m (simulation.start_x / end_x)"
+        )
     pan = lumped_pantograph(cfg.pantograph, sim.speed_kmh)
     law = (
         CompatibilityContact()

@@ -96,3 +96,26 @@ def shape_functions(xi, h):
         axis=-1,
     )
     return N, dN, ddN
+
+
+def shape_functions_scalar(xi: float, h: float) -> np.ndarray:
+    """(3, 4) array of N, dN/dx, d2N/dx2 at one point: the fast path of the time loop."""
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    return np.array(
+        [
+            [1 - 3 * xi2 + 2 * xi3, h * (xi - 2 * xi2 + xi3), 3 * xi2 - 2 * xi3, h * (xi3 - xi2)],
+            [
+                (-6 * xi + 6 * xi2) / h,
+                1 - 4 * xi + 3 * xi2,
+                (6 * xi - 6 * xi2) / h,
+                3 * xi2 - 2 * xi,
+            ],
+            [
+                (-6 + 12 * xi) / (h * h),
+                (-4 + 6 * xi) / h,
+                (6 - 12 * xi) / (h * h),
+                (6 * xi - 2) / h,
+            ],
+        ]
+    )

@@ -63,6 +63,7 @@ class Solver:
         x_start: float,
         x_end: float,
         max_dropper_iterations: int = 8,
+        max_events_per_step: int = 6,
     ):
         if x_end <= x_start:
             raise SimulationError(f"end_x = {x_end} m must lie beyond start_x = {x_start} m")
@@ -74,6 +75,7 @@ class Solver:
         self.x_start = float(x_start)
         self.t_end = (x_end - x_start) / self.v
         self.max_dropper_iterations = max_dropper_iterations
+        self.max_events_per_step = max_events_per_step
         self.counters = {
             "steps": 0,
             "contact_losses": 0,
@@ -81,6 +83,7 @@ class Solver:
             "dropper_iterations": 0,
             "max_slack_droppers": 0,
             "active_set_unsettled": 0,
+            "chatter_steps": 0,
         }
         self.max_constraint_error = 0.0
         self._compat = isinstance(contact, CompatibilityContact)
@@ -88,8 +91,7 @@ class Solver:
     # -- helpers shared by the integrators -------------------------------------------------
     def contact_point(self, t: float) -> ContactPoint:
         x = self.x_start + self.v * t
-        n, n1, n2 = self.structure.contact_vectors(x)
-        zs, zs1, zs2 = self.structure.static_profile(x)
+        n, n1, n2, zs, zs1, zs2 = self.structure.contact_data(x)
         return ContactPoint(x=x, v=self.v, n=n, n1=n1, n2=n2, zs=zs, zs1=zs1, zs2=zs2)
 
     def slack_terms(self, lr, slack: np.ndarray) -> None:
@@ -162,36 +164,48 @@ class Solver:
         cp = self.contact_point(state.t)
         _, zd = cp.wire(state.s, state.sd)
         Minv_n = self._structure_mass_solve(cp.n)
-        P = impact_impulse(state.yd[0] - zd, self.pan.mass[0], float(cp.n @ Minv_n))
+        # a head found at the wire while already separating gets no (pulling) impulse
+        P = impact_impulse(max(state.yd[0] - zd, 0.0), self.pan.mass[0], float(cp.n @ Minv_n))
         sd = state.sd + Minv_n * P
         yd = state.yd.copy()
         yd[0] -= P / self.pan.mass[0]
         return self._accelerations(replace(state, sd=sd, yd=yd, in_contact=True), True)
 
     def advance(self, state: State, h: float) -> State:
-        """One recorded step of length h, with contact events located inside it."""
-        new = self._step(state, h, state.in_contact)
+        """One recorded step of length h, with contact events located inside it.
+
+        The step is walked through in pieces: each piece ends at the step end or at the next
+        event (loss or regain), located by linear interpolation of the contact force or of
+        the gap between the piece's ends. At most ``max_events_per_step`` events are resolved
+        in one step; a contact that chatters faster than that is counted and accepted.
+        """
         if not self._compat:
-            return new
+            return self._step(state, h, state.in_contact)
+        t_end = state.t + h
         tiny = 1e-9 * h
-        if state.in_contact and new.force < 0.0:
-            theta = state.force / (state.force - new.force) if state.force > 0 else 0.0
-            sub = self._step(state, theta * h, True) if theta * h > tiny else state
-            sub = self.release(sub)
-            rest = (1.0 - theta) * h
-            return self._step(sub, rest, False) if rest > tiny else sub
-        if not state.in_contact:
-            g1 = self.gap(new)
-            if g1 >= 0.0:
-                g0 = self.gap(state)
-                theta = g0 / (g0 - g1) if g0 < 0 else 0.0
-                sub = self._step(state, theta * h, False) if theta * h > tiny else state
-                sub = self.impact(sub)
-                rest = (1.0 - theta) * h
-                new = self._step(sub, rest, True) if rest > tiny else sub
-                if new.force < 0.0:
-                    new = self.release(new)
-        return new
+        for _ in range(self.max_events_per_step):
+            rest = t_end - state.t
+            if rest <= tiny:
+                return state
+            new = self._step(state, rest, state.in_contact)
+            if state.in_contact and new.force < 0.0:
+                theta = state.force / (state.force - new.force) if state.force > 0 else 0.0
+                if theta * rest > tiny:
+                    state = self._step(state, theta * rest, True)
+                state = self.release(state)
+                continue
+            if not state.in_contact:
+                g1 = self.gap(new)
+                if g1 >= 0.0:
+                    g0 = self.gap(state)
+                    theta = g0 / (g0 - g1) if g0 < 0 else 0.0
+                    if theta * rest > tiny:
+                        state = self._step(state, theta * rest, False)
+                    state = self.impact(state)
+                    continue
+            return new
+        self.counters["chatter_steps"] += 1
+        return self._step(state, t_end - state.t, state.in_contact)
 
     def run(self, observer=None, progress=None):
         """Integrate from start_x to end_x; ``observer(state)`` is called at every step end."""

@@ -76,6 +76,15 @@ def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window
     return W @ X, np.sqrt(np.maximum(w2, 0.0))
 
 
+def _diagonal_or_dense(C, K):
+    """(qd, q) -> C qd + K q, with vectors where C and K are diagonal (a modal basis)."""
+    C, K = np.asarray(C), np.asarray(K)
+    if np.array_equal(C, np.diag(np.diag(C))) and np.array_equal(K, np.diag(np.diag(K))):
+        c, k = np.diag(C).copy(), np.diag(K).copy()
+        return lambda qd, q: c * qd + k * q
+    return lambda qd, q: C @ qd + K @ q
+
+
 class RK4Solver(Solver):
     """Fixed-step classical RK4 on a modal structure."""
 
@@ -92,6 +101,7 @@ class RK4Solver(Solver):
                 f"{RK4_STABILITY / omega_max:.3g} s (or lower modal.max_freq)"
             )
         self._mass_cache: dict = {}
+        self._apply_CK = _diagonal_or_dense(st.C, st.K)
 
     def _structure_mass_solve(self, b: np.ndarray) -> np.ndarray:
         return self._M_solve(b)
@@ -122,7 +132,7 @@ class RK4Solver(Solver):
         self.slack_terms(lr, slack)
         ix = np.ix_(dofs, dofs)
         rhs = lr.R - lr.apply("C", Qd) - lr.apply("K", Q)
-        rhs[:ns] -= st.C @ Qd[:ns] + st.K @ Q[:ns]
+        rhs[:ns] -= self._apply_CK(Qd[:ns], Q[:ns])
         rhs[ns:] -= p.damping[ix] @ Qd[ns:] + p.stiffness[ix] @ Q[ns:]
         L, W = lr.matrices(1.0, 0.0, 0.0)
         Qdd = woodbury_solve(self._mass_solve(dofs), L, W, rhs)

@@ -52,7 +52,12 @@ def structure_solver(A):
                     pass
         lu = spla.splu(sp.csc_matrix(A))
         return lambda b: lu.solve(np.ascontiguousarray(b))
-    fac = sla.lu_factor(np.asarray(A), check_finite=False)
+    A = np.asarray(A)
+    d = np.diag(A)
+    if np.array_equal(A, np.diag(d)):  # a modal basis: diagonal (often the identity)
+        inv = 1.0 / d
+        return lambda b: b * (inv if np.ndim(b) == 1 else inv[:, None])
+    fac = sla.lu_factor(A, check_finite=False)
     return lambda b: sla.lu_solve(fac, b, check_finite=False)
 
 

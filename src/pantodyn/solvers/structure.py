@@ -22,7 +22,6 @@ from ..fem import beam
 from ..fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ..fem.damping import damping_matrix
 from ..fem.model import Catenary
-from ..fem.modes import wire_field
 
 
 @dataclass
@@ -64,37 +63,39 @@ class Structure:
     def compression_ratio(self) -> float:
         return self.cat.compression_ratio
 
-    def contact_vectors(self, x: float):
-        """(n, n1, n2): contact-wire displacement, slope, curvature at x as linear forms."""
+    def contact_data(self, x: float):
+        """Contact-wire readers at x: (n, n1, n2, zs, zs1, zs2).
+
+        ``n, n1, n2`` give displacement, slope and curvature as linear forms of s; ``zs, zs1,
+        zs2`` are the static height [m], slope and curvature [1/m], interpolated with the same
+        Hermite shape functions as the dynamic field.
+        """
         mesh = self.cat.mesh
-        e = int(np.clip(np.searchsorted(mesh.x, x, side="right") - 1, 0, mesh.n_nodes - 2))
-        h = mesh.x[e + 1] - mesh.x[e]
-        xi = (x - mesh.x[e]) / h
-        N, dN, ddN = beam.shape_functions(xi, h)
+        xs = mesh.x
+        e = int(np.searchsorted(xs, x, side="right")) - 1
+        e = min(max(e, 0), len(xs) - 2)
+        h = xs[e + 1] - xs[e]
+        S = beam.shape_functions_scalar((x - xs[e]) / h, h)  # (3, 4)
         off = WIRE_OFFSET["contact_wire"]
-        dofs = np.array(
-            [
-                DOF_PER_NODE * e + off,
-                DOF_PER_NODE * e + off + 1,
-                DOF_PER_NODE * (e + 1) + off,
-                DOF_PER_NODE * (e + 1) + off + 1,
-            ]
-        )
+        base = DOF_PER_NODE * e + off
+        dofs = np.array([base, base + 1, base + DOF_PER_NODE, base + DOF_PER_NODE + 1])
+        static = S @ self.cat.static.u[dofs]
         idx = self._free_index[dofs]
         ok = idx >= 0
-        idx = idx[ok]
-        shapes = np.stack([N[ok], dN[ok], ddN[ok]])  # (3, k)
         if self.kind == "fe":
             out = np.zeros((3, self.n))
-            out[:, idx] = shapes
+            out[:, idx[ok]] = S[:, ok]
         else:
-            out = shapes @ self.basis[idx]
-        return out[0], out[1], out[2]
+            out = S[:, ok] @ self.basis[idx[ok]]
+        return out[0], out[1], out[2], float(static[0]), float(static[1]), float(static[2])
+
+    def contact_vectors(self, x: float):
+        """(n, n1, n2): contact-wire displacement, slope, curvature at x as linear forms."""
+        return self.contact_data(x)[:3]
 
     def static_profile(self, x: float):
         """Static contact-wire height, slope and curvature at x [m, -, 1/m]."""
-        w, dw, ddw = wire_field(self.cat.mesh, self.cat.static.u, "contact_wire", x)
-        return float(w), float(dw), float(ddw)
+        return self.contact_data(x)[3:]
 
     def to_fe(self, s: np.ndarray) -> np.ndarray:
         """FE free-DOF displacements of a state vector s."""
@@ -111,6 +112,16 @@ def _free_rows(cat: Catenary, dofs) -> sp.csr_matrix:
     idx = _free_index(cat)[np.asarray(dofs)]
     rows = np.flatnonzero(idx >= 0)
     return sp.csr_matrix((np.ones(len(rows)), (rows, idx[rows])), shape=(len(dofs), len(cat.free)))
+
+
+def _clean_diagonal(A: np.ndarray, tol: float = 1e-10) -> np.ndarray:
+    """A projected matrix, made exactly diagonal when its off-diagonal part is round-off
+    (mass-normalised eigenvectors and Ritz vectors diagonalise M and K; Rayleigh C too)."""
+    A = 0.5 * (A + A.T)
+    d = np.diag(A).copy()
+    off = A - np.diag(d)
+    scale = max(np.abs(d).max(), 1e-300)
+    return np.diag(d) if np.abs(off).max() <= tol * scale else A
 
 
 def fe_structure(cat: Catenary, damping: Damping) -> Structure:
@@ -141,15 +152,15 @@ def modal_structure(cat: Catenary, basis: np.ndarray, damping: Damping, omega=No
     """
     f = cat.free
     Mf, Kf = cat.M[f][:, f], cat.K[f][:, f]
-    M = basis.T @ (Mf @ basis)
-    K = basis.T @ (Kf @ basis)
+    M = _clean_diagonal(basis.T @ (Mf @ basis))
+    K = _clean_diagonal(basis.T @ (Kf @ basis))
     if damping.kind == "modal":
         if omega is None:
             raise ValueError("modal damping needs the basis' frequencies")
         C = np.diag(2.0 * damping.ratio * np.asarray(omega))
     else:
         Cf = damping_matrix(cat, damping)[f][:, f]
-        C = basis.T @ (Cf @ basis)
+        C = _clean_diagonal(basis.T @ (Cf @ basis))
     rows = _free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes))
     return Structure(
         kind="modal",
