@@ -169,10 +169,16 @@ def build_catenary(cfg: ModelConfig, max_length_iterations: int = 20) -> Catenar
             K_wires, f_m, m_active, sup_fixed, np.zeros(len(sup_fixed))
         )
         new_length = H + u_m[m_dofs] - z_design
-        converged = np.max(np.abs(new_length - length)) < 1e-12
+        change = float(np.max(np.abs(new_length - length)))
         length = new_length
+        converged = change < 1e-12
         if converged:
             break
+    else:
+        raise StaticsError(
+            f"statics: the dropper lengths did not settle in {max_length_iterations} passes "
+            f"(last change {change:.2e} m)"
+        )
 
     bad = np.flatnonzero(tension <= 0)
     if bad.size:

@@ -99,7 +99,7 @@ def coupled_equilibrium(
     k_tension: np.ndarray,
     compression_ratio: float,
     u0: np.ndarray | None = None,
-    tol: float = 1e-10,
+    tol: float = 1e-8,
     max_iter: int = 50,
 ):
     r"""Solve ``K u + B^T f_d(e0 + B u) = f_ext`` on the free DOFs (semi-smooth Newton).

@@ -89,9 +89,9 @@ class Solver:
         self._compat = isinstance(contact, CompatibilityContact)
 
     # -- helpers shared by the integrators -------------------------------------------------
-    def contact_point(self, t: float) -> ContactPoint:
+    def contact_point(self, t: float, side: str = "right") -> ContactPoint:
         x = self.x_start + self.v * t
-        n, n1, n2, zs, zs1, zs2 = self.structure.contact_data(x)
+        n, n1, n2, zs, zs1, zs2 = self.structure.contact_data(x, side)
         return ContactPoint(x=x, v=self.v, n=n, n1=n1, n2=n2, zs=zs, zs1=zs1, zs2=zs2)
 
     def slack_terms(self, lr, slack: np.ndarray) -> None:
@@ -122,7 +122,9 @@ class Solver:
         return float(state.y[0] - z)
 
     # -- to be implemented -----------------------------------------------------------------
-    def _step(self, state: State, h: float, in_contact: bool) -> State:  # pragma: no cover
+    def _step(
+        self, state: State, h: float, in_contact: bool, side: str = "right"
+    ) -> State:  # pragma: no cover
         raise NotImplementedError
 
     def _accelerations(self, state: State, in_contact: bool) -> State:  # pragma: no cover
@@ -171,23 +173,49 @@ class Solver:
         yd[0] -= P / self.pan.mass[0]
         return self._accelerations(replace(state, sd=sd, yd=yd, in_contact=True), True)
 
-    def advance(self, state: State, h: float) -> State:
-        """One recorded step of length h, with contact events located inside it.
+    def node_crossings(self, t0: float, t1: float) -> np.ndarray:
+        """Times in (t0, t1) at which the head passes a mesh node (pieces shorter than a
+        thousandth of the step are not split off)."""
+        xs = self.structure.cat.mesh.x
+        x0, x1 = self.x_start + self.v * t0, self.x_start + self.v * t1
+        margin = 1e-3 * (x1 - x0)
+        inside = xs[(xs > x0 + margin) & (xs < x1 - margin)]
+        return (inside - self.x_start) / self.v
 
-        The step is walked through in pieces: each piece ends at the step end or at the next
+    def advance(self, state: State, h: float) -> State:
+        """One recorded step of length h.
+
+        With the compatibility law the head's acceleration involves the wire's curvature
+        under it, which jumps at the nodes of Hermite elements (and at the static profile's
+        kinks, which are nodes too). The step is therefore split where the head passes a node:
+        each piece ends on the element it ran on, and the next starts, with its accelerations
+        recomputed, on the next element. Without the split the jumps fall inside Newmark's
+        trapezoidal rule and bias the head's momentum balance (about -3 N of mean force at
+        300 km/h, dt = 0.25 ms, h = 0.5 m; it grows as dt^2 / h).
+        """
+        t_end = state.t + h
+        if self._compat:
+            for tb in self.node_crossings(state.t, t_end):
+                state = self._advance_to(state, tb, side="left")
+                state = self._accelerations(state, state.in_contact)
+        return self._advance_to(state, t_end, side="right")
+
+    def _advance_to(self, state: State, t_end: float, side: str) -> State:
+        """Advance to t_end with contact events located inside.
+
+        The interval is walked through in pieces: each piece ends at t_end or at the next
         event (loss or regain), located by linear interpolation of the contact force or of
         the gap between the piece's ends. At most ``max_events_per_step`` events are resolved
-        in one step; a contact that chatters faster than that is counted and accepted.
+        in one interval; a contact that chatters faster than that is counted and accepted.
         """
         if not self._compat:
-            return self._step(state, h, state.in_contact)
-        t_end = state.t + h
-        tiny = 1e-9 * h
+            return self._step(state, t_end - state.t, state.in_contact, side)
+        tiny = 1e-9 * self.dt
         for _ in range(self.max_events_per_step):
             rest = t_end - state.t
             if rest <= tiny:
                 return state
-            new = self._step(state, rest, state.in_contact)
+            new = self._step(state, rest, state.in_contact, side)
             if state.in_contact and new.force < 0.0:
                 theta = state.force / (state.force - new.force) if state.force > 0 else 0.0
                 if theta * rest > tiny:
@@ -205,7 +233,7 @@ class Solver:
                     continue
             return new
         self.counters["chatter_steps"] += 1
-        return self._step(state, t_end - state.t, state.in_contact)
+        return self._step(state, t_end - state.t, state.in_contact, side)
 
     def run(self, observer=None, progress=None):
         """Integrate from start_x to end_x; ``observer(state)`` is called at every step end."""

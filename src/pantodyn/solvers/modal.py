@@ -122,10 +122,10 @@ class RK4Solver(Solver):
             self._mass_cache[key] = solve
         return self._mass_cache[key]
 
-    def _deriv(self, t, Q, Qd, dofs, in_contact):
+    def _deriv(self, t, Q, Qd, dofs, in_contact, side="right"):
         st, p = self.structure, self.pan
         ns = st.n
-        cp = self.contact_point(t)
+        cp = self.contact_point(t, side)
         slack = self.dropper_slack(Q[:ns])
         lr = LowRank(len(Q))
         self.law.add_terms(lr, cp, p, ns, in_contact)
@@ -144,15 +144,15 @@ class RK4Solver(Solver):
             np.concatenate([state.sd, state.yd[dofs]]),
         )
 
-    def _make_state(self, t, Q, Qd, dofs, in_contact) -> State:
+    def _make_state(self, t, Q, Qd, dofs, in_contact, side="right") -> State:
         ns = self.structure.n
-        Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, in_contact)
+        Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, in_contact, side)
         touching = in_contact
         force_check = getattr(self.law, "force", None)
         if force_check is not None and self.law.name == "penalty":
             touching = force_check(cp, Q[:ns], Qd[:ns], Q[ns], Qd[ns]) > 0.0
             if touching != in_contact:
-                Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, touching)
+                Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, touching, side)
         y, yd, ydd, force = self.law.pantograph_state(
             cp, self.pan, Q[:ns], Qd[:ns], Qdd[:ns], Q[ns:], Qd[ns:], Qdd[ns:], touching
         )
@@ -174,7 +174,7 @@ class RK4Solver(Solver):
         Q, Qd = self._pack(state, dofs)
         return self._make_state(state.t, Q, Qd, dofs, in_contact)
 
-    def _step(self, state: State, h: float, in_contact: bool) -> State:
+    def _step(self, state: State, h: float, in_contact: bool, side: str = "right") -> State:
         dofs = self.law.pan_dofs(self.pan, in_contact)
         Q, Qd = self._pack(state, dofs)
         t = state.t
@@ -184,10 +184,10 @@ class RK4Solver(Solver):
         v2 = Qd + h / 2 * a1
         a3, _, _ = self._deriv(t + h / 2, Q + h / 2 * v2, Qd + h / 2 * a2, dofs, in_contact)
         v3 = Qd + h / 2 * a2
-        a4, _, _ = self._deriv(t + h, Q + h * v3, Qd + h * a3, dofs, in_contact)
+        a4, _, _ = self._deriv(t + h, Q + h * v3, Qd + h * a3, dofs, in_contact, side)
         v4 = Qd + h * a3
         Q1 = Q + h / 6 * (v1 + 2 * v2 + 2 * v3 + v4)
         Qd1 = Qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
         if not (np.all(np.isfinite(Q1)) and np.all(np.isfinite(Qd1))):
             raise SimulationError(f"numerical blow-up at t = {t + h:.4f} s: non-finite state")
-        return self._make_state(t + h, Q1, Qd1, dofs, in_contact)
+        return self._make_state(t + h, Q1, Qd1, dofs, in_contact, side)

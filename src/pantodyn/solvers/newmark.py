@@ -46,8 +46,7 @@ def structure_solver(A):
             ab = _banded_upper(A)
             if ab.shape[0] <= 64:
                 try:
-                    cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
-                    return lambda b: sla.cho_solve_banded((cb, False), b, check_finite=False)
+                    return _banded_cholesky_solver(ab)
                 except np.linalg.LinAlgError:
                     pass
         lu = spla.splu(sp.csc_matrix(A))
@@ -61,12 +60,44 @@ def structure_solver(A):
     return lambda b: sla.lu_solve(fac, b, check_finite=False)
 
 
-class _BlockSolve:
-    """Solves with blockdiag(A_s, A_p): A_s from :func:`structure_solver`, A_p small dense."""
+def _common_band(K, M, C):
+    """Upper band forms of K, M, C with one band width, if all are sparse, symmetric and
+    narrow-banded (the FE matrices); else None."""
+    mats = (K, M, C)
+    if not all(sp.issparse(A) for A in mats):
+        return None
+    for A in mats:
+        A = sp.csr_matrix(A)
+        if A.nnz and abs(A - A.T).max() > 1e-12 * abs(A).max():
+            return None
+    forms = [_banded_upper(sp.csr_matrix(A)) for A in mats]
+    u = max(f.shape[0] for f in forms)
+    if u > 64:
+        return None
+    out = []
+    for f in forms:
+        g = np.zeros((u, f.shape[1]))
+        g[u - f.shape[0] :] = f
+        out.append(g)
+    return tuple(out)
 
-    def __init__(self, A_s, A_p: np.ndarray):
-        self.ns = A_s.shape[0]
-        self._solve_s = structure_solver(A_s)
+
+def _banded_cholesky_solver(ab: np.ndarray):
+    cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
+    return lambda b: sla.cho_solve_banded((cb, False), b, check_finite=False)
+
+
+class _BlockSolve:
+    """Solves with blockdiag(A_s, A_p): A_s from :func:`structure_solver` (or its upper band
+    form, factorised by banded Cholesky), A_p small dense."""
+
+    def __init__(self, A_s, A_p: np.ndarray, banded: np.ndarray | None = None, n_s=None):
+        if banded is not None:
+            self.ns = int(n_s)
+            self._solve_s = _banded_cholesky_solver(banded)
+        else:
+            self.ns = A_s.shape[0]
+            self._solve_s = structure_solver(A_s)
         # the pantograph block has at most a few rows: an explicit inverse is the cheapest
         self._inv_p = np.linalg.inv(A_p) if A_p.size else None
 
@@ -90,6 +121,7 @@ class NewmarkSolver(Solver):
         self._mass_cache: dict = {}
         st = self.structure
         self._M_s_solve = _BlockSolve(st.M, np.zeros((0, 0)))
+        self._band = _common_band(st.K, st.M, st.C)
 
     # -- matrices ---------------------------------------------------------------------------
     def _pan_block(self, dofs):
@@ -108,17 +140,24 @@ class NewmarkSolver(Solver):
         return a0, a1, a2, a3, a4, a5
 
     def _base(self, h: float, dofs: np.ndarray) -> _BlockSolve:
-        key = (round(h, 15), tuple(dofs))
-        if key not in self._base_cache:
-            if len(self._base_cache) > 8:
-                self._base_cache.pop(next(iter(self._base_cache)))
-            a0, a1, *_ = self._coefficients(h)
-            st = self.structure
-            A_s = st.K + a0 * st.M + a1 * st.C
-            m, c, k = self._pan_block(dofs)
-            A_p = k + a0 * np.diag(m) + a1 * c
-            self._base_cache[key] = _BlockSolve(A_s, A_p)
-        return self._base_cache[key]
+        """Factorised K + a0 M + a1 C: kept for the regular step, made afresh for the pieces
+        that node crossings and contact events cut (cheap for the banded FE matrices)."""
+        regular = abs(h - self.dt) <= 1e-12 * self.dt
+        key = tuple(dofs)
+        if regular and key in self._base_cache:
+            return self._base_cache[key]
+        a0, a1, *_ = self._coefficients(h)
+        st = self.structure
+        m, c, k = self._pan_block(dofs)
+        A_p = k + a0 * np.diag(m) + a1 * c
+        if self._band is not None:
+            abK, abM, abC = self._band
+            solver = _BlockSolve(None, A_p, banded=abK + a0 * abM + a1 * abC, n_s=st.n)
+        else:
+            solver = _BlockSolve(st.K + a0 * st.M + a1 * st.C, A_p)
+        if regular:
+            self._base_cache[key] = solver
+        return solver
 
     def _mass_base(self, dofs: np.ndarray) -> _BlockSolve:
         key = tuple(dofs)
@@ -189,10 +228,10 @@ class NewmarkSolver(Solver):
         Qdd = woodbury_solve(self._mass_base(dofs), L, W, rhs)
         return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
 
-    def _step(self, state: State, h: float, in_contact: bool) -> State:
+    def _step(self, state: State, h: float, in_contact: bool, side: str = "right") -> State:
         a0, a1, a2, a3, a4, a5 = self._coefficients(h)
         t1 = state.t + h
-        cp = self.contact_point(t1)
+        cp = self.contact_point(t1, side)
         dofs = self.law.pan_dofs(self.pan, in_contact)
         Qn, Qdn, Qddn = self._pack(state, dofs)
         hM = a0 * Qn + a2 * Qdn + a3 * Qddn

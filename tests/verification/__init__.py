@@ -1,0 +1,1 @@
+"""Verification: the FE model against closed forms and convergence orders (docs/verification.md)."""
