@@ -5,6 +5,7 @@ Public API::
     cfg = pantodyn.load_config("en50318-2002", overrides=["line.spans=5"])
     cat = pantodyn.build_catenary(cfg)        # FE model in its static state
     modes = pantodyn.compute_modes(cat, max_freq=40.0)
+    result = pantodyn.simulate(cfg, speed_kmh=300)   # -> Result (statistics, to_dataset())
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -17,8 +18,28 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
+def __getattr__(name):
+    # loaded on first use: they pull in xarray / the solvers, which plain CLI commands skip
+    if name == "simulate":
+        from .simulation import simulate
+
+        return simulate
+    if name == "compute_modes":
+        from .fem.modes import compute_modes
+
+        return compute_modes
+    if name == "Result":
+        from .results import Result
+
+        return Result
+    raise AttributeError(f"module 'pantodyn' has no attribute {name!r}")
+
+
 __all__ = [
     "Catenary",
+    "Result",
+    "compute_modes",
+    "simulate",
     "ConfigError",
     "ModelConfig",
     "StaticsError",

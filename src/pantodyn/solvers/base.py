@@ -84,6 +84,7 @@ class Solver:
             "max_slack_droppers": 0,
             "active_set_unsettled": 0,
             "chatter_steps": 0,
+            "node_crossings": 0,
         }
         self.max_constraint_error = 0.0
         self._compat = isinstance(contact, CompatibilityContact)
@@ -196,6 +197,7 @@ class Solver:
         t_end = state.t + h
         if self._compat:
             for tb in self.node_crossings(state.t, t_end):
+                self.counters["node_crossings"] += 1
                 state = self._advance_to(state, tb, side="left")
                 state = self._accelerations(state, state.in_contact)
         return self._advance_to(state, t_end, side="right")
