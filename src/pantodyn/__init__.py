@@ -18,6 +18,7 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
+
 def __getattr__(name):
     # loaded on first use: they pull in xarray / the solvers, which plain CLI commands skip
     if name == "simulate":

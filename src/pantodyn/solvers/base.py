@@ -87,12 +87,13 @@ class Solver:
             "node_crossings": 0,
         }
         self.max_constraint_error = 0.0
+        self.impulse_total = 0.0  # [N*s] sum of the impact impulses at contact regains
         self._compat = isinstance(contact, CompatibilityContact)
 
     # -- helpers shared by the integrators -------------------------------------------------
-    def contact_point(self, t: float, side: str = "right") -> ContactPoint:
+    def contact_point(self, t: float, element: int | None = None) -> ContactPoint:
         x = self.x_start + self.v * t
-        n, n1, n2, zs, zs1, zs2 = self.structure.contact_data(x, side)
+        n, n1, n2, zs, zs1, zs2 = self.structure.contact_data(x, element)
         return ContactPoint(x=x, v=self.v, n=n, n1=n1, n2=n2, zs=zs, zs1=zs1, zs2=zs2)
 
     def slack_terms(self, lr, slack: np.ndarray) -> None:
@@ -116,19 +117,21 @@ class Solver:
         st = self.structure
         return (st.dropper_static_elongation + st.B @ s) < 0.0
 
-    def gap(self, state: State) -> float:
+    def gap(self, state: State, element: int | None = None) -> float:
         """Head height minus wire height under it [m] (< 0: separated)."""
-        cp = self.contact_point(state.t)
+        cp = self.contact_point(state.t, element)
         z, _ = cp.wire(state.s, state.sd)
         return float(state.y[0] - z)
 
     # -- to be implemented -----------------------------------------------------------------
     def _step(
-        self, state: State, h: float, in_contact: bool, side: str = "right"
+        self, state: State, h: float, in_contact: bool, element: int | None = None
     ) -> State:  # pragma: no cover
         raise NotImplementedError
 
-    def _accelerations(self, state: State, in_contact: bool) -> State:  # pragma: no cover
+    def _accelerations(
+        self, state: State, in_contact: bool, element: int | None = None
+    ) -> State:  # pragma: no cover
         raise NotImplementedError
 
     def _structure_mass_solve(self, b: np.ndarray) -> np.ndarray:  # pragma: no cover
@@ -156,86 +159,103 @@ class Solver:
             state.yd[0] = self.v * cp.zs1
         return self._accelerations(state, True)
 
-    def release(self, state: State) -> State:
+    def release(self, state: State, element: int | None = None) -> State:
         """Contact lost: the head flies free from here."""
         self.counters["contact_losses"] += 1
-        return self._accelerations(replace(state, in_contact=False, force=0.0), False)
+        return self._accelerations(replace(state, in_contact=False, force=0.0), False, element)
 
-    def impact(self, state: State) -> State:
+    def impact(self, state: State, element: int | None = None) -> State:
         """Contact regained: inelastic impact of head on wire, then in contact."""
         self.counters["contact_regains"] += 1
-        cp = self.contact_point(state.t)
+        cp = self.contact_point(state.t, element)
         _, zd = cp.wire(state.s, state.sd)
         Minv_n = self._structure_mass_solve(cp.n)
         # a head found at the wire while already separating gets no (pulling) impulse
         P = impact_impulse(max(state.yd[0] - zd, 0.0), self.pan.mass[0], float(cp.n @ Minv_n))
+        self.impulse_total += P
         sd = state.sd + Minv_n * P
         yd = state.yd.copy()
         yd[0] -= P / self.pan.mass[0]
-        return self._accelerations(replace(state, sd=sd, yd=yd, in_contact=True), True)
+        return self._accelerations(replace(state, sd=sd, yd=yd, in_contact=True), True, element)
 
-    def node_crossings(self, t0: float, t1: float) -> np.ndarray:
-        """Times in (t0, t1) at which the head passes a mesh node (pieces shorter than a
-        thousandth of the step are not split off)."""
+    def pieces(self, t0: float, t1: float):
+        """Split (t0, t1] where the head passes mesh nodes.
+
+        Yields ``(t_end, element, ends_on_node)`` per piece: the piece's end time, the element
+        the head runs on, and whether the piece ends on a node (then the next element starts).
+        Nodes within a thousandth of a step of t0 count as passed, of t1 as reached at t1.
+        """
         xs = self.structure.cat.mesh.x
         x0, x1 = self.x_start + self.v * t0, self.x_start + self.v * t1
         margin = 1e-3 * (x1 - x0)
-        inside = xs[(xs > x0 + margin) & (xs < x1 - margin)]
-        return (inside - self.x_start) / self.v
+        nodes = xs[(xs > x0 + margin) & (xs < x1 + margin)]
+        ends = [(xn - self.x_start) / self.v for xn in nodes]
+        on_node = [True] * len(ends)
+        if ends and abs(ends[-1] - t1) <= 1e-3 * (t1 - t0):
+            ends[-1] = t1
+        else:
+            ends.append(t1)
+            on_node.append(False)
+        ta = t0
+        for tb, at_node in zip(ends, on_node, strict=True):
+            xm = self.x_start + self.v * 0.5 * (ta + tb)
+            e = int(np.searchsorted(xs, xm, side="right")) - 1
+            yield tb, min(max(e, 0), len(xs) - 2), at_node
+            ta = tb
 
     def advance(self, state: State, h: float) -> State:
         """One recorded step of length h.
 
         With the compatibility law the head's acceleration involves the wire's curvature
         under it, which jumps at the nodes of Hermite elements (and at the static profile's
-        kinks, which are nodes too). The step is therefore split where the head passes a node:
-        each piece ends on the element it ran on, and the next starts, with its accelerations
-        recomputed, on the next element. Without the split the jumps fall inside Newmark's
-        trapezoidal rule and bias the head's momentum balance (about -3 N of mean force at
-        300 km/h, dt = 0.25 ms, h = 0.5 m; it grows as dt^2 / h).
+        kinks, which are nodes too). The step is therefore cut where the head passes a node:
+        each piece runs, and ends, on its own element, and the next starts on the next element
+        with its accelerations recomputed. Otherwise the jump falls inside Newmark's
+        trapezoidal rule (or RK4's stages) and biases the head's momentum balance, by several
+        newtons of mean contact force at 300 km/h.
         """
         t_end = state.t + h
-        if self._compat:
-            for tb in self.node_crossings(state.t, t_end):
+        if not self._compat:
+            return self._step(state, h, state.in_contact)
+        for tb, element, at_node in self.pieces(state.t, t_end):
+            state = self._advance_to(state, tb, element)
+            if at_node:
                 self.counters["node_crossings"] += 1
-                state = self._advance_to(state, tb, side="left")
-                state = self._accelerations(state, state.in_contact)
-        return self._advance_to(state, t_end, side="right")
+                state = self._accelerations(state, state.in_contact, element + 1)
+        return state
 
-    def _advance_to(self, state: State, t_end: float, side: str) -> State:
-        """Advance to t_end with contact events located inside.
+    def _advance_to(self, state: State, t_end: float, element: int) -> State:
+        """Advance to t_end on one element, with contact events located inside.
 
         The interval is walked through in pieces: each piece ends at t_end or at the next
         event (loss or regain), located by linear interpolation of the contact force or of
         the gap between the piece's ends. At most ``max_events_per_step`` events are resolved
         in one interval; a contact that chatters faster than that is counted and accepted.
         """
-        if not self._compat:
-            return self._step(state, t_end - state.t, state.in_contact, side)
         tiny = 1e-9 * self.dt
         for _ in range(self.max_events_per_step):
             rest = t_end - state.t
             if rest <= tiny:
                 return state
-            new = self._step(state, rest, state.in_contact, side)
+            new = self._step(state, rest, state.in_contact, element)
             if state.in_contact and new.force < 0.0:
                 theta = state.force / (state.force - new.force) if state.force > 0 else 0.0
                 if theta * rest > tiny:
-                    state = self._step(state, theta * rest, True)
-                state = self.release(state)
+                    state = self._step(state, theta * rest, True, element)
+                state = self.release(state, element)
                 continue
             if not state.in_contact:
-                g1 = self.gap(new)
+                g1 = self.gap(new, element)
                 if g1 >= 0.0:
-                    g0 = self.gap(state)
+                    g0 = self.gap(state, element)
                     theta = g0 / (g0 - g1) if g0 < 0 else 0.0
                     if theta * rest > tiny:
-                        state = self._step(state, theta * rest, False)
-                    state = self.impact(state)
+                        state = self._step(state, theta * rest, False, element)
+                    state = self.impact(state, element)
                     continue
             return new
         self.counters["chatter_steps"] += 1
-        return self._step(state, t_end - state.t, state.in_contact, side)
+        return self._step(state, t_end - state.t, state.in_contact, element)
 
     def run(self, observer=None, progress=None):
         """Integrate from start_x to end_x; ``observer(state)`` is called at every step end."""

@@ -122,10 +122,10 @@ class RK4Solver(Solver):
             self._mass_cache[key] = solve
         return self._mass_cache[key]
 
-    def _deriv(self, t, Q, Qd, dofs, in_contact, side="right"):
+    def _deriv(self, t, Q, Qd, dofs, in_contact, element=None):
         st, p = self.structure, self.pan
         ns = st.n
-        cp = self.contact_point(t, side)
+        cp = self.contact_point(t, element)
         slack = self.dropper_slack(Q[:ns])
         lr = LowRank(len(Q))
         self.law.add_terms(lr, cp, p, ns, in_contact)
@@ -144,15 +144,15 @@ class RK4Solver(Solver):
             np.concatenate([state.sd, state.yd[dofs]]),
         )
 
-    def _make_state(self, t, Q, Qd, dofs, in_contact, side="right") -> State:
+    def _make_state(self, t, Q, Qd, dofs, in_contact, element=None) -> State:
         ns = self.structure.n
-        Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, in_contact, side)
+        Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, in_contact, element)
         touching = in_contact
         force_check = getattr(self.law, "force", None)
         if force_check is not None and self.law.name == "penalty":
             touching = force_check(cp, Q[:ns], Qd[:ns], Q[ns], Qd[ns]) > 0.0
             if touching != in_contact:
-                Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, touching, side)
+                Qdd, cp, slack = self._deriv(t, Q, Qd, dofs, touching, element)
         y, yd, ydd, force = self.law.pantograph_state(
             cp, self.pan, Q[:ns], Qd[:ns], Qdd[:ns], Q[ns:], Qd[ns:], Qdd[ns:], touching
         )
@@ -169,25 +169,31 @@ class RK4Solver(Solver):
             slack=slack,
         )
 
-    def _accelerations(self, state: State, in_contact: bool) -> State:
+    def _accelerations(self, state: State, in_contact: bool, element=None) -> State:
         dofs = self.law.pan_dofs(self.pan, in_contact)
         Q, Qd = self._pack(state, dofs)
-        return self._make_state(state.t, Q, Qd, dofs, in_contact)
+        return self._make_state(state.t, Q, Qd, dofs, in_contact, element)
 
-    def _step(self, state: State, h: float, in_contact: bool, side: str = "right") -> State:
+    def _step(self, state: State, h: float, in_contact: bool, element=None) -> State:
         dofs = self.law.pan_dofs(self.pan, in_contact)
         Q, Qd = self._pack(state, dofs)
         t = state.t
-        a1, _, _ = self._deriv(t, Q, Qd, dofs, in_contact)
+        # the state's accelerations are consistent (every state is made by _make_state), so
+        # they are the first stage
+        a1 = np.concatenate([state.sdd, state.ydd[dofs]])
         v1 = Qd
-        a2, _, _ = self._deriv(t + h / 2, Q + h / 2 * v1, Qd + h / 2 * a1, dofs, in_contact)
+        a2, _, _ = self._deriv(
+            t + h / 2, Q + h / 2 * v1, Qd + h / 2 * a1, dofs, in_contact, element
+        )
         v2 = Qd + h / 2 * a1
-        a3, _, _ = self._deriv(t + h / 2, Q + h / 2 * v2, Qd + h / 2 * a2, dofs, in_contact)
+        a3, _, _ = self._deriv(
+            t + h / 2, Q + h / 2 * v2, Qd + h / 2 * a2, dofs, in_contact, element
+        )
         v3 = Qd + h / 2 * a2
-        a4, _, _ = self._deriv(t + h, Q + h * v3, Qd + h * a3, dofs, in_contact, side)
+        a4, _, _ = self._deriv(t + h, Q + h * v3, Qd + h * a3, dofs, in_contact, element)
         v4 = Qd + h * a3
         Q1 = Q + h / 6 * (v1 + 2 * v2 + 2 * v3 + v4)
         Qd1 = Qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
         if not (np.all(np.isfinite(Q1)) and np.all(np.isfinite(Qd1))):
             raise SimulationError(f"numerical blow-up at t = {t + h:.4f} s: non-finite state")
-        return self._make_state(t + h, Q1, Qd1, dofs, in_contact, side)
+        return self._make_state(t + h, Q1, Qd1, dofs, in_contact, element)

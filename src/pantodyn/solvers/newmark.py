@@ -212,9 +212,9 @@ class NewmarkSolver(Solver):
         )
 
     # -- the two operations the loop needs ---------------------------------------------------
-    def _accelerations(self, state: State, in_contact: bool) -> State:
+    def _accelerations(self, state: State, in_contact: bool, element=None) -> State:
         dofs = self.law.pan_dofs(self.pan, in_contact)
-        cp = self.contact_point(state.t)
+        cp = self.contact_point(state.t, element)
         Q, Qd, _ = self._pack(state, dofs)
         lr = self._terms(cp, dofs, in_contact, state.slack)
         rhs = (
@@ -228,10 +228,10 @@ class NewmarkSolver(Solver):
         Qdd = woodbury_solve(self._mass_base(dofs), L, W, rhs)
         return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
 
-    def _step(self, state: State, h: float, in_contact: bool, side: str = "right") -> State:
+    def _step(self, state: State, h: float, in_contact: bool, element=None) -> State:
         a0, a1, a2, a3, a4, a5 = self._coefficients(h)
         t1 = state.t + h
-        cp = self.contact_point(t1, side)
+        cp = self.contact_point(t1, element)
         dofs = self.law.pan_dofs(self.pan, in_contact)
         Qn, Qdn, Qddn = self._pack(state, dofs)
         hM = a0 * Qn + a2 * Qdn + a3 * Qddn

@@ -63,17 +63,18 @@ class Structure:
     def compression_ratio(self) -> float:
         return self.cat.compression_ratio
 
-    def contact_data(self, x: float, side: str = "right"):
+    def contact_data(self, x: float, element: int | None = None):
         """Contact-wire readers at x: (n, n1, n2, zs, zs1, zs2).
 
         ``n, n1, n2`` give displacement, slope and curvature as linear forms of s; ``zs, zs1,
         zs2`` are the static height [m], slope and curvature [1/m], interpolated with the same
-        Hermite shape functions as the dynamic field. At a node, ``side`` picks the element
-        to its right (the default) or to its left: curvatures jump there.
+        Hermite shape functions as the dynamic field. ``element`` says which element's shape
+        functions to use (by default the one containing x, the right one at a node): curvatures
+        jump at nodes, and a time step that ends on a node must end on its own element.
         """
         mesh = self.cat.mesh
         xs = mesh.x
-        e = int(np.searchsorted(xs, x, side=side)) - 1
+        e = int(np.searchsorted(xs, x, side="right")) - 1 if element is None else int(element)
         e = min(max(e, 0), len(xs) - 2)
         h = xs[e + 1] - xs[e]
         S = beam.shape_functions_scalar((x - xs[e]) / h, h)  # (3, 4)

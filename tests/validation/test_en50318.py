@@ -1,0 +1,70 @@
+"""EN 50318:2002 validation of the en50318-2002 preset: the `pantodyn validate` run, in CI.
+
+The preset is not tuned to pass (its inputs are provisional: shared/reference/en50318.md s.2).
+Which cells fail, by how much and what moves them is documented in docs/validation.md. This test
+checks that the validation runs end to end and reports honestly (exit code, JSON cells, ranges);
+``test_every_cell_passes`` states the goal and is an expected failure until the model meets it
+(strict: once it passes, the marker must go).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pantodyn.cli import main
+from pantodyn.standards import EN50318_2002
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def validation(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validate")
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["validate", "en50318-2002", "--json", "-o", str(out)])
+    return code, json.loads(buf.getvalue()), out
+
+
+def test_validation_reports_every_cell(validation):
+    code, cells, out = validation
+    assert {(c["speed_kmh"], c["statistic"]) for c in cells} == {
+        (float(v), k) for v, ranges in EN50318_2002.items() for k in ranges
+    }
+    for c in cells:
+        lo, hi = c["range"]
+        assert (lo, hi) == EN50318_2002[int(c["speed_kmh"])][c["statistic"]]
+        assert c["pass"] == (lo - 1e-9 <= c["value"] <= hi + 1e-9)
+    # exit code 0 only if every cell passes
+    assert (code == 0) == all(c["pass"] for c in cells)
+    assert (out / "result_250kmh.nc").is_file() and (out / "result_300kmh.nc").is_file()
+
+
+def test_statistics_are_physical(validation):
+    # bounds any faithful model must meet, whatever its inputs: the mean contact force over a
+    # section equals the static uplift (120 N) up to the frame spring's share of the mean head
+    # height (50 N/m x a few cm) and inertial terms that average out: 10 % is generous
+    _, cells, _ = validation
+    by = {(c["speed_kmh"], c["statistic"]): c["value"] for c in cells}
+    for v in (250.0, 300.0):
+        assert 108.0 <= by[(v, "mean")] <= 132.0
+        assert by[(v, "std")] > 0
+        assert by[(v, "stat_max")] > by[(v, "max")] * 0.8
+        assert 0.0 < by[(v, "uplift_max_mm")] < 200.0
+        assert 0.0 <= by[(v, "loss_pct")] <= 100.0
+    # the force varies more at the higher speed
+    assert by[(300.0, "std")] > by[(250.0, "std")]
+
+
+@pytest.mark.xfail(strict=True, reason="cells fail with the provisional preset: docs/validation.md")
+def test_every_cell_passes(validation):
+    _, cells, _ = validation
+    failing = [
+        f"{c['statistic']}@{c['speed_kmh']:g}={c['value']:.2f}" for c in cells if not c["pass"]
+    ]
+    assert not failing, "failing cells: " + ", ".join(failing)
