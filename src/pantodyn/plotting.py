@@ -105,14 +105,13 @@ def plot_statics(cat: Catenary, path: str | Path, title: str = "") -> Path:
     ax2.plot(xd, 1e3 * zcd, "o", color=CONTACT_COLOR, ms=3, label="at droppers")
     ax2.set_xlabel("position along the line x [m]")
     ax2.set_ylabel("contact-wire height [mm]")
-    ax2.text(
-        0.01,
-        0.05,
-        f"largest height error at droppers/masts: {s.max_height_error:.2e} m",
-        transform=ax2.transAxes,
-        fontsize=8,
+    ax2.set_title(
+        "contact wire against its design profile (largest height error at droppers and held "
+        f"masts: {s.max_height_error:.1e} m)",
+        fontsize=9,
+        loc="left",
     )
-    ax2.legend(loc="lower right", ncol=3, fontsize=8, framealpha=0.9)
+    ax2.legend(loc="lower center", bbox_to_anchor=(0.5, -0.42), ncol=3, fontsize=8, frameon=False)
     ax2.grid(alpha=0.3)
     for ax in (ax1, ax2):
         for xsup in geom.support_x:
