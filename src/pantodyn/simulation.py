@@ -194,6 +194,7 @@ def simulate(
         "n_free_dof": int(len(cat.free)),
         "basis_size": int(getattr(engine, "basis_size", engine.structure.n)),
         "max_constraint_error_m": float(engine.max_constraint_error),
+        "max_constraint_drift_m": float(getattr(engine, "max_constraint_drift", 0.0)),
         "pantodyn_version": __version__,
         "timings_s": timings,
     }

@@ -122,6 +122,7 @@ class NewmarkSolver(Solver):
         st = self.structure
         self._M_s_solve = _BlockSolve(st.M, np.zeros((0, 0)))
         self._band = _common_band(st.K, st.M, st.C)
+        self.max_constraint_drift = 0.0  # [m] largest drift removed by the projection
 
     # -- matrices ---------------------------------------------------------------------------
     def _pan_block(self, dofs):
@@ -212,7 +213,117 @@ class NewmarkSolver(Solver):
         )
 
     # -- the two operations the loop needs ---------------------------------------------------
+    # -- compatibility contact as a constraint: Lagrange multiplier at acceleration level ------
+    def _constraint(self, cp):
+        """The head-wire constraint at acceleration level, ka.Q'' + kv.Q' + kp.Q = d, and the
+        direction Gc of the contact force in Q = [s; y] (+n on the wire, -1 on the head)."""
+        ns, v = self.structure.n, self.v
+        nQ = ns + self.pan.n
+        ka = np.zeros(nQ)
+        kv = np.zeros(nQ)
+        kp = np.zeros(nQ)
+        ka[:ns] = -cp.n
+        ka[ns] = 1.0
+        kv[:ns] = -2.0 * v * cp.n1
+        kp[:ns] = -v * v * cp.n2
+        return ka, kv, kp, v * v * cp.zs2, -ka
+
+    def _lagrange_terms(self, dofs, slack) -> LowRank:
+        lr = LowRank(self.structure.n + len(dofs))
+        lr.R[self.structure.n :] += self.pan.force[dofs]
+        self.slack_terms(lr, slack)
+        return lr
+
+    def _project(self, cp, Q, Qd):
+        """Put position and velocity back on the constraint, weighted by the mass (so the
+        light wire takes most of the correction and the head's momentum is barely touched);
+        returns the drift removed [m]."""
+        ns = self.structure.n
+        m0 = self.pan.mass[0]
+        Minv_n = self._structure_mass_solve(cp.n)
+        den = float(cp.n @ Minv_n) + 1.0 / m0
+        g = Q[ns] - cp.zs - cp.n @ Q[:ns]
+        Q[:ns] += Minv_n * (g / den)
+        Q[ns] -= g / (m0 * den)
+        gd = Qd[ns] - (self.v * cp.zs1 + self.v * (cp.n1 @ Q[:ns]) + cp.n @ Qd[:ns])
+        Qd[:ns] += Minv_n * (gd / den)
+        Qd[ns] -= gd / (m0 * den)
+        return abs(float(g))
+
+    def _lagrange_state(self, t, Q, Qd, Qdd, lam, slack) -> State:
+        ns = self.structure.n
+        return State(
+            t=t,
+            s=Q[:ns],
+            sd=Qd[:ns],
+            sdd=Qdd[:ns],
+            y=Q[ns:].copy(),
+            yd=Qd[ns:].copy(),
+            ydd=Qdd[ns:].copy(),
+            force=float(lam),
+            in_contact=True,
+            slack=slack,
+        )
+
+    def _accelerations_lagrange(self, state: State, element=None) -> State:
+        dofs = np.arange(self.pan.n)
+        cp = self.contact_point(state.t, element)
+        Q, Qd, _ = self._pack(state, dofs)
+        lr = self._lagrange_terms(dofs, state.slack)
+        rhs = (
+            lr.R
+            - self._apply_base("C", Qd, dofs)
+            - lr.apply("C", Qd)
+            - self._apply_base("K", Q, dofs)
+            - lr.apply("K", Q)
+        )
+        ka, kv, kp, d, Gc = self._constraint(cp)
+        L, W = lr.matrices(1.0, 0.0, 0.0)
+        x = woodbury_solve(self._mass_base(dofs), L, W, np.stack([rhs, Gc], axis=1))
+        lam = (d - kv @ Qd - kp @ Q - ka @ x[:, 0]) / (ka @ x[:, 1])
+        return self._lagrange_state(state.t, Q, Qd, x[:, 0] + lam * x[:, 1], lam, state.slack)
+
+    def _step_lagrange(self, state: State, h: float, element=None) -> State:
+        a0, a1, a2, a3, a4, a5 = self._coefficients(h)
+        t1 = state.t + h
+        cp = self.contact_point(t1, element)
+        dofs = np.arange(self.pan.n)
+        Qn, Qdn, Qddn = self._pack(state, dofs)
+        hM = a0 * Qn + a2 * Qdn + a3 * Qddn
+        hC = a1 * Qn + a4 * Qdn + a5 * Qddn
+        base_M = self._apply_base("M", hM, dofs)
+        base_C = self._apply_base("C", hC, dofs)
+        solve = self._base(h, dofs)
+        ka, kv, kp, d, Gc = self._constraint(cp)
+        # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC, so the constraint is linear in Q
+        c = a0 * ka + a1 * kv + kp
+        d1 = d + ka @ hM + kv @ hC
+        ns = self.structure.n
+        slack = state.slack
+        for _ in range(self.max_dropper_iterations):
+            self.counters["dropper_iterations"] += 1
+            lr = self._lagrange_terms(dofs, slack)
+            rhs = lr.R + base_M + lr.apply("M", hM) + base_C + lr.apply("C", hC)
+            L, W = lr.matrices(a0, a1, 1.0)
+            x = woodbury_solve(solve, L, W, np.stack([rhs, Gc], axis=1))
+            lam = (d1 - c @ x[:, 0]) / (c @ x[:, 1])
+            Q = x[:, 0] + lam * x[:, 1]
+            new_slack = self.dropper_slack(Q[:ns])
+            if np.array_equal(new_slack, slack):
+                break
+            slack = new_slack
+        else:
+            self.counters["active_set_unsettled"] += 1
+        Qdd = a0 * (Q - Qn) - a2 * Qdn - a3 * Qddn
+        Qd = Qdn + h * ((1.0 - self.gamma) * Qddn + self.gamma * Qdd)
+        if not np.all(np.isfinite(Q)):
+            raise SimulationError(f"numerical blow-up at t = {t1:.4f} s: non-finite solution")
+        self.max_constraint_drift = max(self.max_constraint_drift, self._project(cp, Q, Qd))
+        return self._lagrange_state(t1, Q, Qd, Qdd, lam, slack)
+
     def _accelerations(self, state: State, in_contact: bool, element=None) -> State:
+        if self._compat and in_contact:
+            return self._accelerations_lagrange(state, element)
         dofs = self.law.pan_dofs(self.pan, in_contact)
         cp = self.contact_point(state.t, element)
         Q, Qd, _ = self._pack(state, dofs)
@@ -229,6 +340,8 @@ class NewmarkSolver(Solver):
         return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
 
     def _step(self, state: State, h: float, in_contact: bool, element=None) -> State:
+        if self._compat and in_contact:
+            return self._step_lagrange(state, h, element)
         a0, a1, a2, a3, a4, a5 = self._coefficients(h)
         t1 = state.t + h
         cp = self.contact_point(t1, element)
