@@ -63,6 +63,9 @@ def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window
     F = np.hstack(loads)
     lu = spla.splu(K.tocsc())
     psi = lu.solve(F)
+    # unit mass norm: the static responses are tiny (1/stiffness) next to mass-normalised modes,
+    # and would otherwise be dropped as dependent below
+    psi /= np.sqrt(np.einsum("ij,ij->j", psi, M @ psi))
     V = np.hstack([phi, psi])
     # Rayleigh-Ritz: M-orthonormalise (dropping near-dependent directions), then diagonalise K
     Mr = V.T @ (M @ V)

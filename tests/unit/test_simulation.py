@@ -1,0 +1,141 @@
+"""The simulate() pipeline and the run/validate/plot commands: inputs, outputs, failures."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import pantodyn
+from pantodyn.cli import main
+from pantodyn.config import ConfigError
+from pantodyn.results import load_result
+from pantodyn.simulation import simulate
+
+#: one short span, coarse mesh: a run of about a second
+TINY = [
+    "line.spans=2",
+    "analysis.spans=[2]",
+    "mesh.element_length=1.0",
+    "simulation.time_step=5e-4",
+    "simulation.speed_kmh=150",
+]
+
+
+@pytest.fixture(scope="module")
+def tiny_result():
+    return simulate(pantodyn.load_config("en50318-2002", TINY))
+
+
+def test_result_carries_config_settings_and_version(tiny_result):
+    ds = tiny_result.to_dataset()
+    assert "time" in ds.coords and ds["time"].attrs["units"] == "s"
+    assert json.loads(ds.attrs["config_json"])["line"]["spans"] == 2
+    settings = json.loads(ds.attrs["solver_settings"])
+    assert settings["solver"] == "direct-newmark"
+    assert settings["contact_law"] == "compatibility"
+    assert ds.attrs["pantodyn_version"] == pantodyn.__version__
+    assert set(tiny_result.statistics) == {
+        "mean",
+        "std",
+        "stat_max",
+        "stat_min",
+        "max",
+        "min",
+        "uplift_max_mm",
+        "loss_pct",
+    }
+
+
+def test_constraint_holds_while_in_contact(tiny_result):
+    # after the projection the head sits on the wire to round-off; the drift the projection
+    # removed per step is small against the wire's motion (millimetres)
+    s = tiny_result.solver_settings
+    assert s["max_constraint_error_m"] < 1e-12
+    assert s["max_constraint_drift_m"] < 1e-4
+
+
+def test_mean_force_is_near_the_static_uplift(tiny_result):
+    # the mean contact force equals the uplift (120 N) less the frame spring's share of the
+    # mean head height (50 N/m * a few cm) and inertial terms: 5 % is generous at 150 km/h
+    assert tiny_result.statistics["mean"] == pytest.approx(120.0, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        (["simulation.speed_kmh=500"], ["simulation.speed_kmh", "500", "wave speed"]),
+        (
+            ["mesh.element_length=0.25", "simulation.time_step=0.005"],
+            ["simulation.time_step", "too coarse"],
+        ),
+        (["contact_wire.bending_stiffness=0"], ["bending_stiffness", "EI > 0"]),
+        (["pantograph.aerodynamic=[0, 0, -500]"], ["never touch"]),
+        (["analysis.spans=[7]"], ["analysis.spans", "1..2"]),
+        (["simulation.end_x=40"], ["analysis.spans", "not inside the run"]),
+        (["simulation.start_x=-5"], ["simulation.start_x", "must lie on the line"]),
+    ],
+)
+def test_bad_runs_get_one_clear_line(overrides, words):
+    cfg = pantodyn.load_config("en50318-2002", TINY + overrides)
+    with pytest.raises(ConfigError) as err:
+        simulate(cfg)
+    msg = str(err.value)
+    assert "\n" not in msg
+    for w in words:
+        assert w in msg
+
+
+def test_rk4_step_too_coarse_for_the_basis_is_reported(capsys, tmp_path):
+    code = main(
+        [
+            "run",
+            "en50318-2002",
+            *sum((["--set", o] for o in TINY), []),
+            "--set",
+            "simulation.solver=modal-rk4",
+            "--set",
+            "modal.max_freq=400",
+            "--set",
+            "simulation.time_step=0.01",
+            "--quiet",
+            "-o",
+            str(tmp_path / "out"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "too coarse for RK4" in err and "Traceback" not in err
+    assert not (tmp_path / "out" / "result.nc").exists()  # nothing that looks valid
+
+
+def test_run_writes_result_and_plots_then_plot_redraws(capsys, tmp_path):
+    out = tmp_path / "out"
+    code = main(
+        ["run", "en50318-2002", *sum((["--set", o] for o in TINY), []), "--json", "-o", str(out)]
+    )
+    assert code == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["statistics"]) >= {"mean", "std", "loss_pct"}
+    res = load_result(out / "result.nc")
+    assert res.config.line.spans == 2
+    assert np.all(np.diff(res.time) > 0)
+    assert sorted(p.name for p in out.glob("*.png")) == [
+        "contact_force.png",
+        "head_displacement.png",
+        "support_uplift.png",
+    ]
+    redraw = tmp_path / "redraw"
+    assert main(["plot", str(out / "result.nc"), "-o", str(redraw)]) == 0
+    assert len(list(redraw.glob("*.png"))) == 3
+
+
+def test_plot_of_a_missing_file_is_one_line(capsys, tmp_path):
+    assert main(["plot", str(tmp_path / "nope.nc")]) == 2
+    assert "no such results file" in capsys.readouterr().err
+
+
+def test_validate_rejects_speeds_without_ranges(capsys):
+    assert main(["validate", "en50318-2002", "--speeds", "200"]) == 2
+    assert "250, 300" in capsys.readouterr().err
