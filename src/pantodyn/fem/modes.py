@@ -126,6 +126,8 @@ def compute_modes(
         raise ValueError("compute_modes: give exactly one of n_modes or max_freq")
     M, K = cat.free_matrices()
     n_free = M.shape[0]
+    if n_free <= DENSE_LIMIT:
+        return _dense_modes(cat, M, K, n_modes, max_freq)
     # shift slightly below zero: K is positive definite, so the factorisation is safe and the
     # lowest modes are the best converged
     sigma = -1.0
@@ -146,6 +148,10 @@ def compute_modes(
             k = int(k * 1.6) + 10
         keep = w2 <= target
         w2, vec = w2[keep], vec[:, keep]
+    return _mode_set(cat, w2, vec)
+
+
+def _mode_set(cat, w2, vec) -> ModeSet:
     full = np.zeros((cat.n_dof, len(w2)))
     full[cat.free] = vec
     # a consistent sign: the largest contact-wire displacement of each mode is positive
@@ -155,6 +161,27 @@ def compute_modes(
     sign[sign == 0] = 1.0
     full *= sign
     return ModeSet(omega=np.sqrt(np.maximum(w2, 0.0)), vectors=full, mesh=cat.mesh)
+
+
+#: below this many free DOFs the dense symmetric solver (LAPACK) is faster than ARPACK
+DENSE_LIMIT = 1500
+
+
+def _dense_modes(cat, M, K, n_modes, max_freq) -> ModeSet:
+    import scipy.linalg as sla
+
+    n_free = M.shape[0]
+    if n_modes is not None and not 1 <= n_modes <= n_free:
+        raise ValueError(f"n_modes = {n_modes}: must be in [1, {n_free}]")
+    if max_freq is not None and max_freq <= 0:
+        raise ValueError(f"max_freq = {max_freq}: must be > 0 Hz")
+    w2, vec = sla.eigh(K.toarray(), M.toarray())
+    keep = (
+        np.arange(n_modes)
+        if n_modes is not None
+        else np.flatnonzero(w2 <= (2 * np.pi * max_freq) ** 2)
+    )
+    return _mode_set(cat, w2[keep], vec[:, keep])
 
 
 def _eigsh(K, M, k, sigma):
