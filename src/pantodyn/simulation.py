@@ -185,6 +185,9 @@ def simulate(
     settings = {
         "solver": sim.solver,
         "contact_law": cfg.contact.law,
+        "contact_formulation": cfg.contact.formulation
+        if cfg.contact.law == "compatibility"
+        else None,
         "time_step_s": sim.time_step,
         "speed_m_s": v,
         "x_start_m": float(x_start),

@@ -290,6 +290,12 @@ class Contact(_Section):
         description="'compatibility' (head moves with the wire while in contact; the seed's "
         "method) or 'penalty' (a stiff spring, as most published codes)",
     )
+    formulation: Literal["lagrange", "elimination"] = Field(
+        "lagrange",
+        description="how direct-newmark imposes compatibility: 'lagrange' (multiplier at "
+        "acceleration level, then projection) or 'elimination' (the seed's null-space "
+        "elimination; modal-rk4 always eliminates)",
+    )
     stiffness: float = Field(5.0e4, gt=0, description="[N/m] penalty stiffness (law = 'penalty')")
     damping: float = Field(0.0, ge=0, description="[N*s/m] penalty damping (law = 'penalty')")
 

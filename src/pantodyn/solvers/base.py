@@ -222,6 +222,9 @@ class Solver:
             if at_node:
                 self.counters["node_crossings"] += 1
                 state = self._accelerations(state, state.in_contact, element + 1)
+                if state.in_contact and state.force < 0.0:
+                    # the next element's curvature asks for a pull: the head leaves here
+                    state = self.release(state, element + 1)
         return state
 
     def _advance_to(self, state: State, t_end: float, element: int) -> State:

@@ -114,8 +114,12 @@ class NewmarkSolver(Solver):
 
     name = "newmark"
 
-    def __init__(self, *args, beta: float = 0.25, gamma: float = 0.5, **kwargs):
+    def __init__(
+        self, *args, beta: float = 0.25, gamma: float = 0.5, lagrange: bool = True, **kwargs
+    ):
         super().__init__(*args, **kwargs)
+        #: compatibility by a Lagrange multiplier (True) or by the seed's elimination (False)
+        self.lagrange = bool(lagrange) and self._compat
         self.beta, self.gamma = float(beta), float(gamma)
         self._base_cache: dict = {}
         self._mass_cache: dict = {}
@@ -322,7 +326,7 @@ class NewmarkSolver(Solver):
         return self._lagrange_state(t1, Q, Qd, Qdd, lam, slack)
 
     def _accelerations(self, state: State, in_contact: bool, element=None) -> State:
-        if self._compat and in_contact:
+        if self.lagrange and in_contact:
             return self._accelerations_lagrange(state, element)
         dofs = self.law.pan_dofs(self.pan, in_contact)
         cp = self.contact_point(state.t, element)
@@ -340,7 +344,7 @@ class NewmarkSolver(Solver):
         return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
 
     def _step(self, state: State, h: float, in_contact: bool, element=None) -> State:
-        if self._compat and in_contact:
+        if self.lagrange and in_contact:
             return self._step_lagrange(state, h, element)
         a0, a1, a2, a3, a4, a5 = self._coefficients(h)
         t1 = state.t + h

@@ -49,7 +49,13 @@ def make_solver(
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
         return NewmarkSolver(
-            st, pan, contact, beta=sim.newmark_beta, gamma=sim.newmark_gamma, **common
+            st,
+            pan,
+            contact,
+            beta=sim.newmark_beta,
+            gamma=sim.newmark_gamma,
+            lagrange=cfg.contact.formulation == "lagrange",
+            **common,
         )
     if name == "modal-rk4":
         basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
