@@ -307,7 +307,7 @@ class Modal(_Section):
         100.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
     )
     correction: Literal["none", "droppers", "droppers+contact"] = Field(
-        "none",
+        "droppers",
         description="static correction vectors added to the modes: 'none' (plain truncation), "
         "'droppers' (one per dropper), 'droppers+contact' (also unit loads along the contact "
         "wire of the analysis section)",
