@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ._files import public_mode  # noqa: E402
 from .fem.model import Catenary  # noqa: E402
 from .fem.modes import ModeSet, wire_field  # noqa: E402
 
@@ -38,13 +39,6 @@ def _inner_range(result, values) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def _public_mode(path: str) -> None:
-    """Give a file written through mkstemp (mode 0600) the usual mode under the umask."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
 def save_figure(fig, path: str | Path) -> Path:
     """Write a figure atomically (a temporary file in the same folder, then renamed)."""
     path = Path(path)
@@ -53,7 +47,7 @@ def save_figure(fig, path: str | Path) -> Path:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=130, bbox_inches="tight", format=path.suffix[1:] or "png")
-        _public_mode(tmp)
+        public_mode(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ._files import public_mode
 from .analysis import analysis_window
 from .config import ModelConfig, config_from_dict, to_toml
 
@@ -69,13 +70,6 @@ _VARIABLES: dict[str, tuple[tuple[str, ...], str, str]] = {
     "support_x": (("support",), "m", "support positions along the line"),
 }
 _BOOL_VARIABLES = ("in_contact",)
-
-
-def _public_mode(path: str) -> None:
-    """Give a file written through mkstemp (mode 0600) the usual mode under the umask."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
 
 
 def _json_default(value: Any) -> Any:
@@ -261,7 +255,7 @@ class Result:
         os.close(fd)
         try:
             dataset.to_netcdf(tmp, engine=NETCDF_ENGINE, format="NETCDF4")
-            _public_mode(tmp)
+            public_mode(tmp)
             os.replace(tmp, path)
         finally:
             if os.path.exists(tmp):

@@ -287,17 +287,24 @@ class NewmarkSolver(Solver):
         lam = (d - kv @ Qd - kp @ Q - ka @ x[:, 0]) / (ka @ x[:, 1])
         return self._lagrange_state(state.t, Q, Qd, x[:, 0] + lam * x[:, 1], lam, state.slack)
 
-    def _step_lagrange(self, state: State, h: float, element=None) -> State:
-        a0, a1, a2, a3, a4, a5 = self._coefficients(h)
+    def _history(self, state: State, h: float, dofs, element):
+        """What every Newmark step needs: end time and contact point, coefficients, the
+        state packed, the history vectors hM, hC (Q'' = a0 Q - hM, Q' = a1 Q - hC), their
+        base products, and the factorised base matrix."""
+        coef = a0, a1, a2, a3, a4, a5 = self._coefficients(h)
         t1 = state.t + h
         cp = self.contact_point(t1, element)
-        dofs = np.arange(self.pan.n)
         Qn, Qdn, Qddn = self._pack(state, dofs)
         hM = a0 * Qn + a2 * Qdn + a3 * Qddn
         hC = a1 * Qn + a4 * Qdn + a5 * Qddn
-        base_M = self._apply_base("M", hM, dofs)
-        base_C = self._apply_base("C", hC, dofs)
-        solve = self._base(h, dofs)
+        base = (self._apply_base("M", hM, dofs), self._apply_base("C", hC, dofs))
+        return t1, cp, coef, (Qn, Qdn, Qddn), (hM, hC), base, self._base(h, dofs)
+
+    def _step_lagrange(self, state: State, h: float, element=None) -> State:
+        dofs = np.arange(self.pan.n)
+        t1, cp, (a0, a1, a2, a3, _, _), (Qn, Qdn, Qddn), (hM, hC), (base_M, base_C), solve = (
+            self._history(state, h, dofs, element)
+        )
         ka, kv, kp, d, Gc = self._constraint(cp)
         # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC, so the constraint is linear in Q
         c = a0 * ka + a1 * kv + kp
@@ -346,16 +353,10 @@ class NewmarkSolver(Solver):
     def _step(self, state: State, h: float, in_contact: bool, element=None) -> State:
         if self.lagrange and in_contact:
             return self._step_lagrange(state, h, element)
-        a0, a1, a2, a3, a4, a5 = self._coefficients(h)
-        t1 = state.t + h
-        cp = self.contact_point(t1, element)
         dofs = self.law.pan_dofs(self.pan, in_contact)
-        Qn, Qdn, Qddn = self._pack(state, dofs)
-        hM = a0 * Qn + a2 * Qdn + a3 * Qddn
-        hC = a1 * Qn + a4 * Qdn + a5 * Qddn
-        base_M = self._apply_base("M", hM, dofs)
-        base_C = self._apply_base("C", hC, dofs)
-        solve = self._base(h, dofs)
+        t1, cp, (a0, a1, a2, a3, _, _), (Qn, Qdn, Qddn), (hM, hC), (base_M, base_C), solve = (
+            self._history(state, h, dofs, element)
+        )
         slack = state.slack
         penalty = isinstance(self.law, PenaltyContact)
         touching = state.in_contact if penalty else in_contact
