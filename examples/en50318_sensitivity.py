@@ -62,9 +62,11 @@ def run_case(overrides, speed):
     over = list(overrides)
     if "droppers.axial_rigidity=0" in over:  # switch the dropper law to a fixed stiffness
         over.remove("droppers.axial_rigidity=0")
-        cfg = pantodyn.load_config("en50318-2002")
-        data = cfg.model_dump()
+        stiff = [o for o in over if o.startswith("droppers.tension_stiffness=")]
+        over = [o for o in over if o not in stiff]
+        data = pantodyn.load_config("en50318-2002").model_dump()
         data["droppers"]["axial_rigidity"] = None
+        data["droppers"]["tension_stiffness"] = float(stiff[0].split("=")[1])
         cfg = pantodyn.load_config(pantodyn.config.config_from_dict(data), over)
     else:
         cfg = pantodyn.load_config("en50318-2002", over)
