@@ -15,7 +15,8 @@ correction of the taut-line stiffness for the slack droppers only, projected on 
 
 Time integration: the classical fourth-order Runge-Kutta method on the first-order form,
 with the contact mode (in contact or not) fixed within a step and the dropper law evaluated at
-every stage. RK4 is conditionally stable: ``omega_max * dt < 2.78`` for an undamped mode.
+every stage. RK4 is conditionally stable: ``omega_max * dt < 2 sqrt(2) = 2.83`` for an undamped
+mode (the check ignores damping; a strongly stiffness-damped mode can need less).
 """
 
 from __future__ import annotations
