@@ -21,9 +21,10 @@ from .results import Result
 from .solvers.base import SimulationError
 from .solvers.registry import SOLVERS, make_solver
 
-#: the head must cross an element in at least this many steps (element crossings make the
-#: compatibility force ripple at v/h; coarser steps make the contact chatter)
-MIN_STEPS_PER_ELEMENT = 2
+#: the head must cross an element in at least this many steps: with compatibility contact the
+#: wire's curvature under the head enters the force, and it jumps at every node; at 5 steps per
+#: element the contact chatters even with the presets' damped Newmark (docs/dynamics.md)
+MIN_STEPS_PER_ELEMENT = {"compatibility": 10, "penalty": 2}
 
 
 def _resolve(config, speed_kmh, solver, contact) -> ModelConfig:
@@ -52,12 +53,12 @@ def check_run(cfg: ModelConfig) -> None:
     if sim.solver not in SOLVERS:
         raise ConfigError(f"simulation.solver = {sim.solver!r}: allowed {', '.join(SOLVERS)}")
     h = cfg.mesh.element_length
-    if v * sim.time_step > h / MIN_STEPS_PER_ELEMENT:
+    steps = MIN_STEPS_PER_ELEMENT[cfg.contact.law]
+    if v * sim.time_step > h / steps:
         raise ConfigError(
             f"simulation.time_step = {sim.time_step:g} s: too coarse for mesh.element_length = "
-            f"{h:g} m at {sim.speed_kmh:g} km/h (the head must take at least "
-            f"{MIN_STEPS_PER_ELEMENT} steps per element: dt <= "
-            f"{h / MIN_STEPS_PER_ELEMENT / v:.3g} s)"
+            f"{h:g} m at {sim.speed_kmh:g} km/h (with {cfg.contact.law} contact the head must "
+            f"take at least {steps} steps per element: dt <= {h / steps / v:.3g} s)"
         )
     if cfg.contact.law == "compatibility" and min(cw.bending_stiffness, 1e300) <= 0.0:
         raise ConfigError(

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
 
+import pantodyn
 from pantodyn.analysis import lowpass
 from pantodyn.config.schema import Pantograph, Wire
 from pantodyn.contact import CompatibilityContact
@@ -57,7 +58,7 @@ def _exact(v):
     return CubicSpline(u, cf.beam_mass_force(u**2, F0, MASS, v, T, RHO, EI))
 
 
-def _run(h, v, dt, lagrange=True):
+def _run(h, v, dt, lagrange=True, gamma=0.5):
     cat, damp = single_wire(LENGTH, WIRE, h)
     pan = lumped_pantograph(
         Pantograph(
@@ -74,6 +75,8 @@ def _run(h, v, dt, lagrange=True):
         x_start=X0,
         x_end=X0 + speed * DURATION,
         lagrange=lagrange,
+        gamma=gamma,
+        beta=(gamma + 0.5) ** 2 / 4,
     )
     rec = []
     sol.run(observer=lambda s: rec.append((s.t, s.force, s.in_contact)))
@@ -191,9 +194,10 @@ def test_moving_filtered_and_mean_force_are_much_closer(moving):
 
 _LAGRANGE_CHATTER = pytest.mark.xfail(
     strict=True,
-    reason="known defect of the Lagrange formulation (open, issue 3): at 5-10 steps per "
-    "element crossed on a fine mesh the contact chatters (390 losses at h = 0.125 m, 10 steps); "
-    "the elimination formulation holds contact",
+    reason="known defect of the Lagrange formulation with the trapezoidal rule (gamma = 1/2; "
+    "open, issue 3): at 5-10 steps per element crossed on a fine mesh the contact chatters "
+    "(390 losses at h = 0.125 m, 10 steps); the elimination formulation holds contact, and so "
+    "does the Lagrange one with the presets' gamma = 0.55 (test below)",
 )
 
 
@@ -215,5 +219,22 @@ def test_held_mass_stays_in_contact_at_coarse_steps(formulation, h, steps_per_el
     # the raw force stays within [0, F0 (1 + ripple)]: the ripple is ~0.42 h/m F0 (the first-
     # order raw error above); measured max 111 N, 126 N (h = 0.25 m) and 114 N, 122 N
     # (h = 0.125 m) at 5 and 10 steps per element
+    assert f.min() >= 0.0
+    assert f.max() < F0 * (1.0 + 0.42 * h / 1.0) * 1.1
+
+
+@pytest.mark.parametrize("h, steps_per_element", [(0.25, 10), (0.125, 10)])
+def test_held_mass_stays_in_contact_with_the_presets_newmark(h, steps_per_element):
+    """The presets' gamma = 0.55 (beta = (gamma + 1/2)^2 / 4) damps the 2-step oscillation of
+    the acceleration-level constraint: at 10 steps per element, the least that simulate()
+    accepts with compatibility contact, the case that chatters at gamma = 1/2 (390 losses at
+    h = 0.125 m) holds contact. (At 5 steps per element it still loses contact: that is why
+    simulate() asks for 10.)"""
+    gamma = pantodyn.load_config("en50318-2002").simulation.newmark_gamma
+    assert gamma > 0.5
+    dt = h / (steps_per_element * SPEED)
+    t, f = _run(h, SPEED, dt, lagrange=True, gamma=gamma)  # asserts: no loss of contact
+    # as the gamma = 1/2 elimination test above: force within [0, F0 (1 + ripple)]; measured
+    # 1.6 ... 129.8 N at h = 0.125 m, 10 steps per element
     assert f.min() >= 0.0
     assert f.max() < F0 * (1.0 + 0.42 * h / 1.0) * 1.1

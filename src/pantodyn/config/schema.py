@@ -278,8 +278,15 @@ class Simulation(_Section):
     end_x: float | None = Field(
         None, description="[m] position where the run ends (default: the last support)"
     )
-    newmark_beta: float = Field(0.25, gt=0, le=0.5, description="[-] Newmark beta")
-    newmark_gamma: float = Field(0.5, ge=0.5, le=1.0, description="[-] Newmark gamma")
+    newmark_beta: float = Field(
+        0.275625, gt=0, le=0.5, description="[-] Newmark beta ((gamma + 1/2)^2 / 4)"
+    )
+    newmark_gamma: float = Field(
+        0.55,
+        ge=0.5,
+        le=1.0,
+        description="[-] Newmark gamma (> 1/2 damps high frequencies: see docs/dynamics.md)",
+    )
 
 
 class Contact(_Section):
