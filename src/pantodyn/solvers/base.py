@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..contact.base import ContactPoint
 from ..contact.compatibility import CompatibilityContact, impact_impulse
@@ -89,6 +90,11 @@ class Solver:
         self.max_constraint_error = 0.0
         self.impulse_total = 0.0  # [N*s] sum of the impact impulses at contact regains
         self._compat = isinstance(contact, CompatibilityContact)
+        # the dropper rows, read in the time loop whenever droppers are slack: CSR for the FE
+        # structure (two entries a row), dense for a modal one
+        B = structure.B
+        self._B_csr = sp.csr_matrix(B) if sp.issparse(B) else None
+        self._B_dense = None if sp.issparse(B) else np.asarray(B)
 
     # -- helpers shared by the integrators -------------------------------------------------
     def contact_point(self, t: float, element: int | None = None) -> ContactPoint:
@@ -105,11 +111,13 @@ class Solver:
         k = st.dropper_tension_stiffness[idx] * (st.compression_ratio - 1.0)
         e0 = st.dropper_static_elongation[idx]
         ns = st.n
-        B = st.B[idx]
-        B = B.toarray() if hasattr(B, "toarray") else np.asarray(B)
         for j in range(idx.size):
             left = np.zeros(lr.n)
-            left[:ns] = B[j]
+            if self._B_csr is not None:
+                a, b = self._B_csr.indptr[idx[j]], self._B_csr.indptr[idx[j] + 1]
+                left[self._B_csr.indices[a:b]] = self._B_csr.data[a:b]
+            else:
+                left[:ns] = self._B_dense[idx[j]]
             lr.add(("dropper", int(idx[j])), left, rK=k[j] * left)
             lr.R -= k[j] * e0[j] * left
 

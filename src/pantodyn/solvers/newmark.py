@@ -269,18 +269,22 @@ class NewmarkSolver(Solver):
             slack=slack,
         )
 
-    def _accelerations_lagrange(self, state: State, element=None) -> State:
-        dofs = np.arange(self.pan.n)
-        cp = self.contact_point(state.t, element)
-        Q, Qd, _ = self._pack(state, dofs)
-        lr = self._lagrange_terms(dofs, state.slack)
-        rhs = (
+    def _load_less_internal(self, lr: LowRank, Q, Qd, dofs) -> np.ndarray:
+        """R - C Q' - K Q, base and low-rank parts: what the mass must accelerate."""
+        return (
             lr.R
             - self._apply_base("C", Qd, dofs)
             - lr.apply("C", Qd)
             - self._apply_base("K", Q, dofs)
             - lr.apply("K", Q)
         )
+
+    def _accelerations_lagrange(self, state: State, element=None) -> State:
+        dofs = np.arange(self.pan.n)
+        cp = self.contact_point(state.t, element)
+        Q, Qd, _ = self._pack(state, dofs)
+        lr = self._lagrange_terms(dofs, state.slack)
+        rhs = self._load_less_internal(lr, Q, Qd, dofs)
         ka, kv, kp, d, Gc = self._constraint(cp)
         L, W = lr.matrices(1.0, 0.0, 0.0)
         x = woodbury_solve(self._mass_base(dofs), L, W, np.stack([rhs, Gc], axis=1))
@@ -339,13 +343,7 @@ class NewmarkSolver(Solver):
         cp = self.contact_point(state.t, element)
         Q, Qd, _ = self._pack(state, dofs)
         lr = self._terms(cp, dofs, in_contact, state.slack)
-        rhs = (
-            lr.R
-            - self._apply_base("C", Qd, dofs)
-            - lr.apply("C", Qd)
-            - self._apply_base("K", Q, dofs)
-            - lr.apply("K", Q)
-        )
+        rhs = self._load_less_internal(lr, Q, Qd, dofs)
         L, W = lr.matrices(1.0, 0.0, 0.0)
         Qdd = woodbury_solve(self._mass_base(dofs), L, W, rhs)
         return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
