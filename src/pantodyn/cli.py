@@ -207,7 +207,7 @@ def _add_run_args(p: argparse.ArgumentParser, speed: bool = True) -> None:
         )
     p.add_argument(
         "--solver",
-        choices=["direct-newmark", "modal-rk4"],
+        choices=["direct-newmark", "modal-rk4", "modal-newmark"],
         help="time integrator (default: simulation.solver)",
     )
     p.add_argument(

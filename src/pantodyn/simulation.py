@@ -108,7 +108,8 @@ def simulate(
     ----------
     config : preset name, TOML path or ModelConfig
     speed_kmh : float, optional — overrides simulation.speed_kmh [km/h]
-    solver : 'direct-newmark' or 'modal-rk4', optional — overrides simulation.solver
+    solver : 'direct-newmark', 'modal-rk4' or 'modal-newmark', optional — overrides
+        simulation.solver
     contact : 'compatibility' or 'penalty', optional — overrides contact.law
     progress : callable(done, total), optional — called after every step
 

@@ -40,7 +40,12 @@ def simulate_and_read(kind):
     else:
         basis, omega = modal_basis(cat, cfg.modal.max_freq)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
-        sol = RK4Solver(st, pan, CompatibilityContact(), omega_max=float(omega.max()), **common)
+        if kind == "modal-newmark":
+            sol = NewmarkSolver(st, pan, CompatibilityContact(), **common)
+        else:
+            sol = RK4Solver(
+                st, pan, CompatibilityContact(), omega_max=float(omega.max()), **common
+            )
     rows = []
 
     def observe(s):
@@ -57,7 +62,7 @@ def simulate_and_read(kind):
     return sol, np.array(rows)
 
 
-@pytest.fixture(scope="module", params=["direct-newmark", "modal-rk4"])
+@pytest.fixture(scope="module", params=["direct-newmark", "modal-rk4", "modal-newmark"])
 def run(request):
     return simulate_and_read(request.param)
 

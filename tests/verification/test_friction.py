@@ -35,6 +35,7 @@ PATHS = {
     "direct-elimination": ["contact.formulation='elimination'"],
     "direct-penalty": ["contact.law='penalty'"],
     "modal-rk4": ["simulation.solver='modal-rk4'"],
+    "modal-newmark": ["simulation.solver='modal-newmark'"],
 }
 
 

@@ -318,10 +318,11 @@ class Simulation(_Section):
     """The dynamic run: speed, solver, time step."""
 
     speed_kmh: float = Field(300.0, gt=0, description="[km/h] running speed")
-    solver: Literal["direct-newmark", "modal-rk4"] = Field(
+    solver: Literal["direct-newmark", "modal-rk4", "modal-newmark"] = Field(
         "direct-newmark",
-        description="'direct-newmark' (implicit Newmark on the full FE model, the reference) or "
-        "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4)",
+        description="'direct-newmark' (implicit Newmark on the full FE model, the reference), "
+        "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4) or "
+        "'modal-newmark' (the same basis, integrated as direct-newmark)",
     )
     time_step: float = Field(2.5e-4, gt=0, le=0.01, description="[s] time step")
     start_x: float | None = Field(
@@ -351,7 +352,7 @@ class Contact(_Section):
     )
     formulation: Literal["lagrange", "elimination"] = Field(
         "lagrange",
-        description="how direct-newmark imposes compatibility: 'lagrange' (multiplier at "
+        description="how the Newmark solvers impose compatibility: 'lagrange' (multiplier at "
         "acceleration level, then projection) or 'elimination' (the seed's null-space "
         "elimination; modal-rk4 always eliminates)",
     )
@@ -392,7 +393,7 @@ class Friction(_Section):
 
 
 class Modal(_Section):
-    """The modal basis of the 'modal-rk4' solver."""
+    """The modal basis of the 'modal-rk4' and 'modal-newmark' solvers."""
 
     max_freq: float = Field(
         100.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"

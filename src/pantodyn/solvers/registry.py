@@ -28,6 +28,10 @@ SOLVERS = {
     "modal-rk4": SolverInfo(
         "modal-rk4", "Galerkin on FE modes (+ static corrections), fixed-step RK4 (the seed's)"
     ),
+    "modal-newmark": SolverInfo(
+        "modal-newmark",
+        "Galerkin on FE modes (+ static corrections), the reference's implicit Newmark and contact",
+    ),
 }
 
 
@@ -57,10 +61,23 @@ def make_solver(
             lagrange=cfg.contact.formulation == "lagrange",
             **common,
         )
-    if name == "modal-rk4":
+    if name in ("modal-rk4", "modal-newmark"):
         basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
-        solver = RK4Solver(st, pan, contact, omega_max=float(np.max(omega)), **common)
+        if name == "modal-rk4":
+            solver = RK4Solver(st, pan, contact, omega_max=float(np.max(omega)), **common)
+        else:
+            # the same integrator and contact treatment as direct-newmark: with the full basis
+            # it is the direct solver in other coordinates (tests/verification)
+            solver = NewmarkSolver(
+                st,
+                pan,
+                contact,
+                beta=sim.newmark_beta,
+                gamma=sim.newmark_gamma,
+                lagrange=cfg.contact.formulation == "lagrange",
+                **common,
+            )
         solver.basis_size = basis.shape[1]
         return solver
     raise ValueError(f"simulation.solver = {name!r}: allowed {', '.join(SOLVERS)}")
