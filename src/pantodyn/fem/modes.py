@@ -126,7 +126,8 @@ def compute_modes(
         raise ValueError("compute_modes: give exactly one of n_modes or max_freq")
     M, K = cat.free_matrices()
     n_free = M.shape[0]
-    if n_free <= DENSE_LIMIT:
+    wanted = n_modes if n_modes is not None else _string_mode_estimate(cat, max_freq or 0.0)
+    if n_free <= DENSE_LIMIT or (n_free <= DENSE_MAX and wanted >= DENSE_FRACTION * n_free):
         return _dense_modes(cat, M, K, n_modes, max_freq)
     # shift slightly below zero: K is positive definite, so the factorisation is safe and the
     # lowest modes are the best converged
@@ -165,6 +166,13 @@ def _mode_set(cat, w2, vec) -> ModeSet:
 
 #: below this many free DOFs the dense symmetric solver (LAPACK) is faster than ARPACK
 DENSE_LIMIT = 1500
+#: up to this many free DOFs (0.5 GB per dense matrix) the dense solver is also used when many
+#: modes are asked for: ARPACK's cost grows with the square of the modes wanted, LAPACK's not.
+#: Measured on the EN 50318 preset (4560 free DOFs, one core): all 2249 modes below 150 Hz in
+#: 46 s dense against 199 s of ARPACK for the 1692 below 100 Hz; on 4 spans (1824 DOFs) 898
+#: modes in 2.1 s dense against ~30 s
+DENSE_MAX = 8000
+DENSE_FRACTION = 0.1
 
 
 def _dense_modes(cat, M, K, n_modes, max_freq) -> ModeSet:
@@ -175,7 +183,7 @@ def _dense_modes(cat, M, K, n_modes, max_freq) -> ModeSet:
         raise ValueError(f"n_modes = {n_modes}: must be in [1, {n_free}]")
     if max_freq is not None and max_freq <= 0:
         raise ValueError(f"max_freq = {max_freq}: must be > 0 Hz")
-    w2, vec = sla.eigh(K.toarray(), M.toarray())
+    w2, vec = sla.eigh(K.toarray(), M.toarray(), driver="gvd", check_finite=False)
     keep = (
         np.arange(n_modes)
         if n_modes is not None

@@ -22,6 +22,7 @@ mode (the check ignores damping; a strongly stiffness-damped mode can need less)
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .. import __version__, cache
@@ -37,7 +38,7 @@ RK4_STABILITY = 2.0 * np.sqrt(2.0)
 
 
 #: the version of the basis computation in the cache key: change it with the algorithm
-BASIS_VERSION = "modal-basis/1"
+BASIS_VERSION = "modal-basis/2"
 
 
 def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window=None):
@@ -108,6 +109,12 @@ def _compute_modal_basis(cat: Catenary, max_freq: float, correction: str, window
     keep = d > 1e-10 * d.max()
     T = U[:, keep] / np.sqrt(d[keep])
     W = V @ T
+    # one pass leaves W^T M W = I only to ~eps / (the smallest kept d), 1e-7 here; a second
+    # pass (Cholesky of that Gram matrix) brings it to round-off, so that the projected mass
+    # is exactly diagonal (the solvers then treat M, C, K as diagonal)
+    G = W.T @ (M @ W)
+    L = np.linalg.cholesky(0.5 * (G + G.T))
+    W = sla.solve_triangular(L, W.T, lower=True).T
     Kr = W.T @ (K @ W)
     Kr = 0.5 * (Kr + Kr.T)
     w2, X = np.linalg.eigh(Kr)

@@ -317,14 +317,12 @@ class NewmarkSolver(Solver):
         return self._M_s_solve(b)
 
     def _apply_base(self, which: str, v: np.ndarray, dofs) -> np.ndarray:
-        st = self.structure
-        ns = st.n
+        ns = self.structure.n
         m, c, k = self._pan_block(dofs)
-        mat_s = {"M": st.M, "C": st.C, "K": st.K}[which]
-        mat_p = {"M": np.diag(m), "C": c, "K": k}[which]
+        times_s = {"M": self._M_times, "C": self._C_times, "K": self._K_times}[which]
         out = np.empty(len(v))
-        out[:ns] = mat_s @ v[:ns]
-        out[ns:] = mat_p @ v[ns:]
+        out[:ns] = times_s(v[:ns])
+        out[ns:] = m * v[ns:] if which == "M" else {"C": c, "K": k}[which] @ v[ns:]
         return out
 
     def _terms(self, cp, dofs, in_contact: bool, slack) -> LowRank:

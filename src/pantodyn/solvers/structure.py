@@ -172,10 +172,16 @@ def matvec(A):
 
     For a CSR matrix the product is scipy's own compiled kernel called directly (the operator
     ``@`` costs as much again in argument checks at the size of one time step's vectors);
-    the result is the same to the last bit. Dense matrices use ``@``.
+    the result is the same to the last bit. Dense matrices use ``@``, diagonal ones an
+    elementwise product.
     """
     if not sp.issparse(A):
         A = np.asarray(A)
+        d = np.diag(A).copy() if A.ndim == 2 and A.shape[0] == A.shape[1] else None
+        if d is not None and np.count_nonzero(A) == np.count_nonzero(d):
+            # diagonal (a modal basis' M, C, K): the product is elementwise, and the same to
+            # the last bit as A @ x (the off-diagonal terms add exact zeros)
+            return lambda x: d * x
         return lambda x: A @ x
     A = sp.csr_matrix(A)
     try:
