@@ -42,7 +42,11 @@ def _banded_upper(A: sp.spmatrix):
 def structure_solver(A):
     """A function b -> A^{-1} b for a structure matrix: banded Cholesky when A is sparse,
     symmetric and positive definite (the FE matrices are, in their node-by-node DOF order),
-    sparse LU otherwise; dense LU for a dense (modal) matrix."""
+    sparse LU otherwise; dense LU for a dense (modal) matrix; elementwise for a diagonal one,
+    or for a 1-D array (the diagonal itself)."""
+    if np.ndim(A) == 1:  # the diagonal of a diagonal matrix (a modal basis)
+        inv = 1.0 / np.asarray(A, dtype=float)
+        return lambda b: b * (inv if np.ndim(b) == 1 else inv[:, None])
     if sp.issparse(A):
         A = sp.csr_matrix(A)
         if abs(A - A.T).max() <= 1e-12 * abs(A).max():
@@ -82,6 +86,21 @@ def _common_band(K, M, C):
         g = np.zeros((u, f.shape[1]))
         g[u - f.shape[0] :] = f
         out.append(g)
+    return tuple(out)
+
+
+def _common_diagonal(K, M, C):
+    """The diagonals of K, M, C if all three are dense and diagonal (a modal basis), else
+    None: the effective matrix of a step is then built and solved elementwise."""
+    out = []
+    for A in (K, M, C):
+        if sp.issparse(A):
+            return None
+        A = np.asarray(A)
+        d = np.diag(A)
+        if np.count_nonzero(A) != np.count_nonzero(d):
+            return None
+        out.append(d.astype(float))
     return tuple(out)
 
 
@@ -246,6 +265,8 @@ class NewmarkSolver(Solver):
         st = self.structure
         self._M_s_solve = _BlockSolve(st.M, np.zeros((0, 0)))
         self._band = _common_band(st.K, st.M, st.C)
+        #: the diagonals of M, C, K when all three are diagonal (a modal basis), else None
+        self._diagonals = _common_diagonal(st.K, st.M, st.C)
         self._all_dofs = np.arange(self.pan.n)
         self._pan_blocks: dict = {}
         self._coef_cache: dict = {}
@@ -301,6 +322,9 @@ class NewmarkSolver(Solver):
             solver = _BlockSolve(
                 None, A_p, banded=abK + a0 * abM + a1 * abC, n_s=st.n, reused=regular
             )
+        elif self._diagonals is not None:
+            dK, dM, dC = self._diagonals
+            solver = _BlockSolve(dK + a0 * dM + a1 * dC, A_p, reused=regular)
         else:
             solver = _BlockSolve(st.K + a0 * st.M + a1 * st.C, A_p, reused=regular)
         if regular:

@@ -221,6 +221,27 @@ def _clean_diagonal(A: np.ndarray, tol: float = 1e-10) -> np.ndarray:
     return np.diag(d) if np.abs(off).max() <= tol * scale else A
 
 
+def _project(basis: np.ndarray, A) -> np.ndarray:
+    """basis^T A basis for a sparse A, made exactly diagonal when its off-diagonal part is
+    round-off (see :func:`_clean_diagonal`).
+
+    The basis of a modal run diagonalises M and K (and Rayleigh C) by construction, so the
+    diagonal is computed first, in O(n m), and the rest is checked by two random probes
+    (``basis^T A basis r - d r``, also O(n m)) instead of forming the m x m product (O(n m^2):
+    4 s for 2578 vectors on 4560 DOFs). A probe cannot miss an off-diagonal part far above
+    round-off; if it finds one, the full product is formed and cleaned as before.
+    """
+    AB = np.asarray(A @ basis)
+    d = np.einsum("ij,ij->j", basis, AB)
+    m = len(d)
+    r = np.random.default_rng(0).standard_normal((m, 2))
+    off = basis.T @ (AB @ r) - d[:, None] * r
+    scale = max(np.abs(d).max(), 1e-300)
+    if np.abs(off).max() <= 1e-10 * scale * np.sqrt(m):
+        return np.diag(d)
+    return _clean_diagonal(basis.T @ AB)
+
+
 def fe_structure(cat: Catenary, damping: Damping) -> Structure:
     """The full FE model on its free DOFs."""
     if damping.kind == "modal":
@@ -249,15 +270,15 @@ def modal_structure(cat: Catenary, basis: np.ndarray, damping: Damping, omega=No
     """
     f = cat.free
     Mf, Kf = cat.M[f][:, f], cat.K[f][:, f]
-    M = _clean_diagonal(basis.T @ (Mf @ basis))
-    K = _clean_diagonal(basis.T @ (Kf @ basis))
+    M = _project(basis, Mf)
+    K = _project(basis, Kf)
     if damping.kind == "modal":
         if omega is None:
             raise ValueError("modal damping needs the basis' frequencies")
         C = np.diag(2.0 * damping.ratio * np.asarray(omega))
     else:
         Cf = damping_matrix(cat, damping)[f][:, f]
-        C = _clean_diagonal(basis.T @ (Cf @ basis))
+        C = _project(basis, Cf)
     rows = _free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes))
     return Structure(
         kind="modal",
