@@ -396,10 +396,10 @@ class Modal(_Section):
     """The modal basis of the 'modal-rk4' and 'modal-newmark' solvers."""
 
     max_freq: float = Field(
-        100.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
+        150.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
     )
     correction: Literal["none", "droppers", "droppers+contact"] = Field(
-        "droppers",
+        "droppers+contact",
         description="static correction vectors added to the modes: 'none' (plain truncation), "
         "'droppers' (one per dropper), 'droppers+contact' (also unit loads along the contact "
         "wire of the analysis section)",
