@@ -213,6 +213,12 @@ def simulate(
         if cfg.contact.law == "compatibility"
         else None,
         "friction_factor": c,
+        # the time integrator and the parameters it actually used (HHT-alpha derives beta and
+        # gamma from alpha; modal-rk4 has none of them)
+        "integrator": getattr(engine, "integrator", "rk4"),
+        "hht_alpha": float(engine.alpha) if getattr(engine, "hht", False) else None,
+        "newmark_beta": float(engine.beta) if hasattr(engine, "beta") else None,
+        "newmark_gamma": float(engine.gamma) if hasattr(engine, "gamma") else None,
         "time_step_s": sim.time_step,
         "speed_m_s": v,
         "x_start_m": float(x_start),

@@ -56,6 +56,26 @@ def test_constraint_holds_while_in_contact(tiny_result):
     assert s["max_constraint_drift_m"] < 1e-4
 
 
+def test_settings_record_the_integrator_used(tiny_result):
+    s = tiny_result.solver_settings
+    assert (s["integrator"], s["hht_alpha"]) == ("newmark", None)
+    assert (s["newmark_beta"], s["newmark_gamma"]) == (0.275625, 0.55)  # the preset's
+
+
+def test_hht_alpha_run_records_the_derived_beta_and_gamma(tiny_result):
+    cfg = pantodyn.load_config(
+        "en50318-2002", TINY + ["simulation.integrator=hht-alpha", "simulation.hht_alpha=-0.1"]
+    )
+    result = simulate(cfg)
+    s = result.solver_settings
+    assert (s["integrator"], s["hht_alpha"]) == ("hht-alpha", -0.1)
+    # beta = (1 - alpha)^2 / 4, gamma = 1/2 - alpha; the config's newmark_beta/gamma unused
+    assert s["newmark_beta"] == pytest.approx(1.1**2 / 4, rel=1e-15)
+    assert s["newmark_gamma"] == pytest.approx(0.6, rel=1e-15)
+    # the same physics: the mean force within 1 % of the Newmark run's
+    assert result.statistics["mean"] == pytest.approx(tiny_result.statistics["mean"], rel=0.01)
+
+
 def test_mean_force_is_near_the_static_uplift(tiny_result):
     # the mean contact force equals the uplift (120 N) less the frame spring's share of the
     # mean head height (50 N/m * a few cm) and inertial terms: 5 % is generous at 150 km/h

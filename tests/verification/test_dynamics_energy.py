@@ -130,7 +130,10 @@ _LAGRANGE_WIRE = pytest.mark.xfail(
     reason="known defect of the Lagrange formulation with the trapezoidal rule (open, issue 3): "
     "on the undamped wire at 16 steps per element the projection's energy error levels off near "
     "1e-5 and the head chatters at the coarsest steps; the elimination formulation closes the "
-    "balance at order 2 (with gamma > 1/2 the balance is not conserved by design)",
+    "balance at order 2 (with gamma > 1/2 the balance is not conserved by design). Fix: "
+    "simulation.integrator = 'hht-alpha' holds contact from 8 steps per element and closes the "
+    "balance at order 2 there (tests/verification/test_hht_alpha.py); at 4 steps per element "
+    "(dt = 2^-10 s) it still chatters",
 )
 
 

@@ -58,7 +58,7 @@ def _exact(v):
     return CubicSpline(u, cf.beam_mass_force(u**2, F0, MASS, v, T, RHO, EI))
 
 
-def _run(h, v, dt, lagrange=True, gamma=0.5):
+def _run(h, v, dt, lagrange=True, gamma=0.5, **solver_kw):
     cat, damp = single_wire(LENGTH, WIRE, h)
     pan = lumped_pantograph(
         Pantograph(
@@ -77,6 +77,7 @@ def _run(h, v, dt, lagrange=True, gamma=0.5):
         lagrange=lagrange,
         gamma=gamma,
         beta=(gamma + 0.5) ** 2 / 4,
+        **solver_kw,  # e.g. integrator="hht-alpha", alpha=... (test_hht_alpha.py)
     )
     rec = []
     sol.run(observer=lambda s: rec.append((s.t, s.force, s.in_contact)))
@@ -197,7 +198,9 @@ _LAGRANGE_CHATTER = pytest.mark.xfail(
     reason="known defect of the Lagrange formulation with the trapezoidal rule (gamma = 1/2; "
     "open, issue 3): at 5-10 steps per element crossed on a fine mesh the contact chatters "
     "(390 losses at h = 0.125 m, 10 steps); the elimination formulation holds contact, and so "
-    "does the Lagrange one with the presets' gamma = 0.55 (test below)",
+    "does the Lagrange one with the presets' gamma = 0.55 (test below) and with "
+    "simulation.integrator = 'hht-alpha' at 10 steps per element (second order: "
+    "tests/verification/test_hht_alpha.py); at 5 steps per element neither cures it",
 )
 
 

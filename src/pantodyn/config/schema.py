@@ -331,14 +331,34 @@ class Simulation(_Section):
     end_x: float | None = Field(
         None, description="[m] position where the run ends (default: the last support)"
     )
+    integrator: Literal["newmark", "hht-alpha"] = Field(
+        "newmark",
+        description="time integration of the Newmark solvers (direct-newmark, modal-newmark): "
+        "'newmark' (Newmark's family with newmark_beta and newmark_gamma) or 'hht-alpha' "
+        "(Hilber-Hughes-Taylor: second order with high-frequency damping; beta and gamma "
+        "follow from hht_alpha; see docs/dynamics.md)",
+    )
+    hht_alpha: float = Field(
+        -0.05,
+        ge=-1.0 / 3.0,
+        le=0.0,
+        description="[-] HHT alpha (integrator = 'hht-alpha' only): the forces are weighted "
+        "(1 + alpha) at t_n+1 and -alpha at t_n; beta = (1 - alpha)^2 / 4 and gamma = 1/2 - "
+        "alpha are derived from it; 0 is the trapezoidal rule, more negative damps more",
+    )
     newmark_beta: float = Field(
-        0.275625, gt=0, le=0.5, description="[-] Newmark beta ((gamma + 1/2)^2 / 4)"
+        0.275625,
+        gt=0,
+        le=0.5,
+        description="[-] Newmark beta ((gamma + 1/2)^2 / 4); not used with integrator = "
+        "'hht-alpha' (derived from hht_alpha there)",
     )
     newmark_gamma: float = Field(
         0.55,
         ge=0.5,
         le=1.0,
-        description="[-] Newmark gamma (> 1/2 damps high frequencies: see docs/dynamics.md)",
+        description="[-] Newmark gamma (> 1/2 damps high frequencies: see docs/dynamics.md); "
+        "not used with integrator = 'hht-alpha' (derived from hht_alpha there)",
     )
 
 

@@ -50,9 +50,16 @@ class ContactLaw(Protocol):
         """Indices of the pantograph masses that are unknowns of the solve."""
 
     def add_terms(
-        self, lr: LowRank, cp: ContactPoint, pan: LumpedPantograph, n_s: int, in_contact: bool
+        self,
+        lr: LowRank,
+        cp: ContactPoint,
+        pan: LumpedPantograph,
+        n_s: int,
+        in_contact: bool,
+        inertia_scale: float = 1.0,
     ) -> None:
-        """Add the coupling terms and loads (Q = [s; y[pan_dofs]])."""
+        """Add the coupling terms and loads (Q = [s; y[pan_dofs]]); the law's inertia terms
+        (if any) multiplied by ``inertia_scale`` (HHT-alpha's 1 / (1 + alpha))."""
 
     def pantograph_state(
         self,

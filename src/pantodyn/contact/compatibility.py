@@ -54,8 +54,17 @@ class CompatibilityContact:
         return np.arange(1, pan.n) if in_contact else np.arange(pan.n)
 
     def add_terms(
-        self, lr: LowRank, cp: ContactPoint, pan: LumpedPantograph, n_s: int, in_contact: bool
+        self,
+        lr: LowRank,
+        cp: ContactPoint,
+        pan: LumpedPantograph,
+        n_s: int,
+        in_contact: bool,
+        inertia_scale: float = 1.0,
     ) -> None:
+        """Add the coupling terms and loads; ``inertia_scale`` multiplies the head's inertia
+        terms (its mass on the wire and the convective parts ``2 m0 v n'``, ``m0 v^2 n''``,
+        ``m0 v^2 z_s''`` of its acceleration), the HHT-alpha solver's 1 / (1 + alpha)."""
         rest = self.pan_dofs(pan, in_contact)
         R = np.zeros(lr.n)
         R[n_s:] = pan.force[rest]
@@ -63,7 +72,7 @@ class CompatibilityContact:
             lr.R += R
             return
         v = cp.v
-        m0 = pan.mass[0]
+        m0 = pan.mass[0] * inertia_scale if inertia_scale != 1.0 else pan.mass[0]
         c00, k00 = pan.damping[0, 0], pan.stiffness[0, 0]
         N = np.zeros(lr.n)
         N1 = np.zeros(lr.n)

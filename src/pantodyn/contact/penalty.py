@@ -36,8 +36,16 @@ class PenaltyContact:
         return np.arange(pan.n)
 
     def add_terms(
-        self, lr: LowRank, cp: ContactPoint, pan: LumpedPantograph, n_s: int, in_contact: bool
+        self,
+        lr: LowRank,
+        cp: ContactPoint,
+        pan: LumpedPantograph,
+        n_s: int,
+        in_contact: bool,
+        inertia_scale: float = 1.0,
     ) -> None:
+        """Add the coupling terms and loads (no inertia among them: ``inertia_scale`` is
+        accepted for the interface and has nothing to scale)."""
         lr.R[n_s:] += pan.force
         if not in_contact:
             return

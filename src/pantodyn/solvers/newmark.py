@@ -13,10 +13,30 @@ accuracy. The time-varying coupling terms are evaluated at t_{n+1}. Each step so
 ``(K + a0 M + a1 C) Q = rhs`` with the constant base matrix factorised once per step size and
 the moving-contact and slack-dropper terms added by the Woodbury formula; the set of slack
 droppers (and, for penalty contact, whether the head touches) is iterated to consistency.
+
+HHT-alpha (Hilber, Hughes & Taylor 1977; Hughes 2000, sec. 9.3), ``integrator="hht-alpha"``:
+the same update formulas with beta = (1 - alpha)^2 / 4, gamma = 1/2 - alpha, -1/3 <= alpha <= 0,
+and the equations of motion
+
+.. math::
+    M \ddot Q_{n+1} + (1+\alpha)\,r_{n+1} - \alpha\, r_n = 0, \qquad
+    r = C\dot Q + K Q - F
+
+in which r holds every non-inertial force (structure, pantograph, slack droppers, contact
+force, loads), each at its own instant (the previous step's with the previous step's contact
+point, contact state and slack set, read from the State the step starts from). Divided by
+(1 + alpha), a step solves ``(K + a1 C + a0/(1+alpha) M) Q = rhs`` (the same matrix as
+a0 M + (1+alpha)(a1 C + K) up to the factor 1 + alpha, so the low-rank terms of stiffness and
+damping keep their scale and only the inertia is divided), with
+``alpha/(1+alpha) r_n`` added to the right-hand side. It is second-order accurate and damps
+high frequencies (spectral radius (1 + alpha)/(1 - alpha) at omega h -> infinity); alpha = 0
+is the trapezoidal rule. The consistent accelerations of a state (start, events, node
+crossings) are the equations at one instant, as for Newmark.
 """
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import replace
 
 import numpy as np
@@ -230,16 +250,47 @@ class _BlockSolve:
 
 
 class NewmarkSolver(Solver):
-    """Implicit Newmark on the structure's coordinates (FE or modal)."""
+    """Implicit Newmark (or HHT-alpha) on the structure's coordinates (FE or modal).
+
+    Parameters
+    ----------
+    beta, gamma : float — Newmark's parameters (integrator 'newmark')
+    lagrange : bool — compatibility by a Lagrange multiplier (True) or by elimination
+    integrator : 'newmark' or 'hht-alpha'
+    alpha : float — HHT's alpha in [-1/3, 0] (integrator 'hht-alpha'; beta and gamma are then
+        (1 - alpha)^2 / 4 and 1/2 - alpha, the arguments beta and gamma are not used)
+    """
 
     name = "newmark"
 
     def __init__(
-        self, *args, beta: float = 0.25, gamma: float = 0.5, lagrange: bool = True, **kwargs
+        self,
+        *args,
+        beta: float = 0.25,
+        gamma: float = 0.5,
+        lagrange: bool = True,
+        integrator: str = "newmark",
+        alpha: float = -0.05,
+        **kwargs,
     ):
         super().__init__(*args, **kwargs)
         #: compatibility by a Lagrange multiplier (True) or by the seed's elimination (False)
         self.lagrange = bool(lagrange) and self._compat
+        if integrator not in ("newmark", "hht-alpha"):
+            raise ValueError(f"integrator = {integrator!r}: allowed 'newmark', 'hht-alpha'")
+        self.integrator = integrator
+        self.hht = integrator == "hht-alpha"
+        if self.hht:
+            alpha = float(alpha)
+            if not -1.0 / 3.0 <= alpha <= 0.0:
+                raise ValueError(f"HHT alpha = {alpha:g}: must lie in [-1/3, 0]")
+            self.alpha = alpha
+            beta, gamma = (1.0 - alpha) ** 2 / 4.0, 0.5 - alpha
+        else:
+            self.alpha = 0.0
+        #: HHT's weights in the divided form: the inertia's 1/(1+alpha), r_n's alpha/(1+alpha)
+        self._kappa = 1.0 / (1.0 + self.alpha)
+        self._w = self.alpha / (1.0 + self.alpha)
         self.beta, self.gamma = float(beta), float(gamma)
         self._base_cache: dict = {}
         self._mass_cache: dict = {}
@@ -286,13 +337,16 @@ class NewmarkSolver(Solver):
         return self.dt if abs(h - self.dt) <= 1e-9 * self.dt else h
 
     def _base(self, h: float, dofs: np.ndarray) -> _BlockSolve:
-        """Factorised K + a0 M + a1 C: kept for the regular step, made afresh for the pieces
-        that node crossings and contact events cut (cheap for the banded FE matrices)."""
+        """Factorised K + a0 M + a1 C (HHT-alpha: K + a1 C + a0/(1+alpha) M): kept for the
+        regular step, made afresh for the pieces that node crossings and contact events cut
+        (cheap for the banded FE matrices)."""
         regular = h == self.dt
         key = tuple(dofs)
         if regular and key in self._base_cache:
             return self._base_cache[key]
         a0, a1, *_ = self._coefficients(h)
+        if self.hht:  # (a0 M + (1+alpha)(a1 C + K)) / (1+alpha)
+            a0 = a0 * self._kappa
         st = self.structure
         m, c, k = self._pan_block(dofs)
         A_p = k + a0 * np.diag(m) + a1 * c
@@ -327,11 +381,42 @@ class NewmarkSolver(Solver):
         out[ns:] = mat_p @ v[ns:]
         return out
 
-    def _terms(self, cp, dofs, in_contact: bool, slack) -> LowRank:
+    def _terms(self, cp, dofs, in_contact: bool, slack, inertia_scale: float = 1.0) -> LowRank:
         lr = LowRank(self.structure.n + len(dofs))
-        self.law.add_terms(lr, cp, self.pan, self.structure.n, in_contact)
+        if inertia_scale == 1.0:
+            self.law.add_terms(lr, cp, self.pan, self.structure.n, in_contact)
+        else:
+            self.law.add_terms(lr, cp, self.pan, self.structure.n, in_contact, inertia_scale)
         self.slack_terms(lr, slack)
         return lr
+
+    def _hht_forces(self, state: State, element=None, wp=None):
+        """HHT's previous-step forces r_n = C Q' + K Q - F of the full coupled system at
+        ``state``, the contact force as an external force (+n F on the wire, -(1 - c) F on the
+        head) and the slack droppers of ``state.slack``, less the structure's C s' (the caller
+        folds it into its C product: one sparse product per step instead of two).
+
+        Returns
+        -------
+        r_s : (n_s,) — K s + sum_slack k_i (B_i s + e_i) B_i^T - n F
+        r_p : (n_p,) — C_p y' + K_p y - f_p + (1 - c) F e_0 (every pantograph mass)
+        """
+        s = state.s
+        r_s = np.array(self._K_times(s), dtype=float)
+        for i in np.flatnonzero(state.slack).tolist():
+            cols, vals = self.dropper_rows[i]
+            k = self._slack_stiffness[i] * (vals @ s[cols] + self._static_elongation[i])
+            r_s[cols] += k * vals
+        force = float(state.force)
+        if force != 0.0:
+            # n is continuous across nodes: the element of the piece reads it at its start
+            if wp is None:
+                wp = self.wire_point(state.t, element)
+            r_s[wp.rows] -= force * wp.weights[0]
+        pan = self.pan
+        r_p = pan.damping @ state.yd + pan.stiffness @ state.y - pan.force
+        r_p[0] += self.law.head_share * force
+        return r_s, r_p
 
     def _pack(self, state: State, dofs):
         return (
@@ -430,6 +515,55 @@ class NewmarkSolver(Solver):
         )
 
     def _step_lagrange(self, state: State, h: float, element=None) -> State:
+        r"""One step with the contact force as a Lagrange multiplier lambda = F_c.
+
+        Newmark: the constraint at acceleration level at t_{n+1} (``ka.Q'' + kv.Q' + kp.Q =
+        d``) and ``M Q'' + C Q' + K Q = F + Gc lambda`` at t_{n+1}; with Q'' = a0 Q - hM,
+        Q' = a1 Q - hC both are linear in (Q, lambda): Q = x0 + lambda x1, one Schur
+        complement.
+
+        HHT-alpha. The contact force is a force of the coupled system like the others, so it
+        is weighted like them. With r = C Q' + K Q - F (slack droppers included) the step's
+        equations are
+
+        .. math::
+            M \ddot Q_{n+1} + (1+\alpha)(r_{n+1} - G_{n+1}\lambda_{n+1})
+                - \alpha (r_n - G_n \lambda_n) = 0,
+
+        G = Gc = [n; -(1 - c) e_0] at each instant's contact point. Inserting
+        Q'' = a0 Q - hM, Q' = a1 Q - hC and dividing by (1 + alpha), w = alpha/(1 + alpha):
+
+        .. math::
+            (K + a_1 C + \tfrac{a_0}{1+\alpha} M) Q_{n+1}
+              = \tfrac{1}{1+\alpha} M h_M + C h_C + F_{n+1} + G_{n+1}\lambda_{n+1}
+                + w (r_n - G_n\lambda_n),
+
+        the Newmark system with the inertia divided by 1 + alpha and a known load added:
+        lambda_{n+1} enters with the same vector G_{n+1} and coefficient 1, so x1 (and the
+        cached unit-vector solutions behind it) is Newmark's and x0 takes the extra load.
+        The previous terms come from ``state`` (its s, s', y, y', slack set and force
+        lambda_n: :meth:`_hht_forces`), which is what a piece cut by an event starts from.
+
+        The constraint. HHT's equations are, to second order, the equations of motion at
+        t_{n+1+alpha} = t_{n+1} + alpha h with the acceleration Q''_{n+1} standing for
+        Q''(t_{n+1+alpha}) (the forces' weighted mean is their value there); Q_{n+1} and
+        Q'_{n+1} are second-order values at t_{n+1}. Imposing ka.Q'' + kv.Q' + kp.Q = d at
+        t_{n+1} with Q''_{n+1} would mix the two instants, an O(alpha h) error in lambda (a
+        first-order force: measured on the two-span catenary, 20 Hz force against a fine-step
+        reference, ratios 3.1, 2.7, 2.7 per halving). It is therefore imposed at t_{n+1+alpha}
+        as well, every time-dependent term weighted like the forces (ka = [-n; e_0] moves with
+        the contact point):
+
+        .. math::
+            [(1+\alpha) k_{a,n+1} - \alpha k_{a,n}] \cdot \ddot Q_{n+1}
+              + (1+\alpha)(k_v \cdot \dot Q + k_p \cdot Q - d)_{n+1}
+              - \alpha (k_v \cdot \dot Q + k_p \cdot Q - d)_n = 0,
+
+        still one linear equation in Q_{n+1} (the ratios become 3.9, 4.0, 4.2). Position and
+        velocity are then projected onto the constraint at t_{n+1} as for Newmark. The force
+        reported is lambda_{n+1} (a second-order value at t_{n+1}); the combination
+        (1 + alpha) lambda_{n+1} - alpha lambda_n is what acts in the step's equations.
+        """
         pan, v = self.pan, self.v
         t1 = state.t + h
         h = self._step_length(h)
@@ -440,13 +574,41 @@ class NewmarkSolver(Solver):
         s, sd, sdd, y, yd, ydd = state.s, state.sd, state.sdd, state.y, state.yd, state.ydd
         # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC
         hM_s, hC_s = a0 * s + a2 * sd + a3 * sdd, a1 * s + a4 * sd + a5 * sdd
-        rhs_s = self._M_times(hM_s) + self._C_times(hC_s)
         hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
-        rhs_p = pan.force + pan.mass * hM_p + pan.damping @ hC_p
+        if self.hht:
+            # inertia / (1 + alpha), alpha / (1 + alpha) (r_n - G_n lambda_n) on the right
+            kap, w = self._kappa, self._w
+            if element is None:  # a step called on its own: wp's element, the one under t1
+                xs = self._node_x
+                e1 = bisect.bisect_right(xs, self.x_start + v * t1) - 1
+                element = min(max(e1, 0), len(xs) - 2)
+            wp0 = self.wire_point(state.t, element)  # the piece's element: the rows of wp
+            r_s, r_p = self._hht_forces(state, element, wp0)
+            rhs_s = kap * self._M_times(hM_s) + self._C_times(hC_s + w * sd) + w * r_s
+            rhs_p = pan.force + kap * (pan.mass * hM_p) + pan.damping @ hC_p + w * r_p
+        else:
+            rhs_s = self._M_times(hM_s) + self._C_times(hC_s)
+            rhs_p = pan.force + pan.mass * hM_p + pan.damping @ hC_p
         # the constraint, linear in Q: c.Q = d1
-        c_s = a0 * -n + a1 * (-2.0 * v * n1) + -v * v * n2
-        c_p0 = a0  # ka = e_0 on the pantograph, kv = kp = 0
-        d1 = v * v * wp.zs2 + (hM_p[0] - n @ hM_s[r]) + (-2.0 * v * n1) @ hC_s[r]
+        if self.hht:
+            # the acceleration-level constraint weighted like the forces (see the docstring):
+            # (ka_{n+1} - w ka_n).Q'' + (kv.Q' + kp.Q - d)_{n+1} - w (kv.Q' + kp.Q - d)_n = 0
+            w = self._w
+            n0, n10, n20 = wp0.weights
+            na = n - w * n0
+            g_n = -2.0 * v * (n10 @ sd[r]) - v * v * (n20 @ s[r]) - v * v * wp0.zs2
+            c_s = a0 * -na + a1 * (-2.0 * v * n1) + -v * v * n2
+            c_p0 = a0 * self._kappa
+            d1 = (
+                v * v * wp.zs2
+                + w * g_n
+                + (self._kappa * hM_p[0] - na @ hM_s[r])
+                + (-2.0 * v * n1) @ hC_s[r]
+            )
+        else:
+            c_s = a0 * -n + a1 * (-2.0 * v * n1) + -v * v * n2
+            c_p0 = a0  # ka = e_0 on the pantograph, kv = kp = 0
+            d1 = v * v * wp.zs2 + (hM_p[0] - n @ hM_s[r]) + (-2.0 * v * n1) @ hC_s[r]
         # Q = x0 + lam x1: x0 for the load, x1 for the contact force's direction Gc
         x1_s, x1_p = solve.local(r, n), solve.solve_p(self._head_share())
         x0_p = solve.solve_p(rhs_p)
@@ -518,7 +680,16 @@ class NewmarkSolver(Solver):
         Qn, Qdn, Qddn = self._pack(state, dofs)
         hM = a0 * Qn + a2 * Qdn + a3 * Qddn
         hC = a1 * Qn + a4 * Qdn + a5 * Qddn
-        base = (self._apply_base("M", hM, dofs), self._apply_base("C", hC, dofs))
+        if self.hht:
+            # HHT: inertia / (1 + alpha); the structure's C s'_n of r_n folded into C hC
+            vC = hC.copy()
+            vC[: self.structure.n] += self._w * state.sd
+            base = (
+                self._kappa * self._apply_base("M", hM, dofs),
+                self._apply_base("C", vC, dofs),
+            )
+        else:
+            base = (self._apply_base("M", hM, dofs), self._apply_base("C", hC, dofs))
         return t1, h, cp, coef, (Qn, Qdn, Qddn), (hM, hC), base, self._base(h, dofs)
 
     def _accelerations(self, state: State, in_contact: bool, element=None) -> State:
@@ -536,6 +707,20 @@ class NewmarkSolver(Solver):
         return self._unpack(state.t, cp, Q, Qd, Qdd, dofs, in_contact, state.slack)
 
     def _step(self, state: State, h: float, in_contact: bool, element=None) -> State:
+        """One step of penalty contact, the compatibility elimination or free flight.
+
+        HHT-alpha: as in :meth:`_step_lagrange`, the equations divided by 1 + alpha, the
+        inertia scaled by 1/(1 + alpha) (base mass and the law's inertia terms: the head's
+        mass and the convective parts of its acceleration under the elimination) and
+        alpha/(1 + alpha) r_n added, r_n the non-inertial forces at ``state`` with its contact
+        point, contact force and slack set (:meth:`_hht_forces`). Penalty contact and free
+        flight: Q holds every pantograph mass and r_n is used as it is. The elimination
+        premultiplies the full equations by T_{n+1}^T (y = T Q + zs, the head on the wire
+        at t_{n+1}), which removes G_{n+1} lambda_{n+1} but not the previous step's
+        contact force: T_{n+1}^T r_n = [r_s + n_{n+1} r_0 / (1 - c); r_rest] (r_0 the head's
+        row, lambda_n in it). The force is then the head's HHT equation solved for
+        lambda_{n+1} (m0 y0'' + (1+alpha)(r_0 + (1-c) lambda)_{n+1} - alpha(...)_n = 0).
+        """
         if self.lagrange and in_contact:
             return self._step_lagrange(state, h, element)
         dofs = self.law.pan_dofs(self.pan, in_contact)
@@ -546,9 +731,19 @@ class NewmarkSolver(Solver):
         penalty = isinstance(self.law, PenaltyContact)
         touching = state.in_contact if penalty else in_contact
         ns = self.structure.n
+        eliminated = self._compat and in_contact
+        kap = 1.0
+        if self.hht:
+            kap, w = self._kappa, self._w
+            r_s, r_p = self._hht_forces(state, element)
+            if eliminated:
+                share = self.law.head_share
+                base_C = base_C + w * np.concatenate([r_s + cp.n * (r_p[0] / share), r_p[dofs]])
+            else:
+                base_C = base_C + w * np.concatenate([r_s, r_p])
         for _ in range(self.max_dropper_iterations):
             self.counters["dropper_iterations"] += 1
-            lr = self._terms(cp, dofs, touching, slack)
+            lr = self._terms(cp, dofs, touching, slack, kap)
             rhs = lr.R + base_M + lr.apply("M", hM) + base_C + lr.apply("C", hC)
             L, W = lr.matrices(a0, a1, 1.0)
             Q = woodbury_solve(solve, L, W, rhs, Z=solve.lowrank_columns(lr, self.dropper_rows))
@@ -565,4 +760,11 @@ class NewmarkSolver(Solver):
             self.counters["active_set_unsettled"] += 1
         if not np.all(np.isfinite(Q)):
             raise SimulationError(f"numerical blow-up at t = {t1:.4f} s: non-finite solution")
-        return self._unpack(t1, cp, Q, Qd, Qdd, dofs, touching, slack)
+        new = self._unpack(t1, cp, Q, Qd, Qdd, dofs, touching, slack)
+        if self.hht and eliminated:
+            # the head's HHT equation for lambda_{n+1}: the law's force is the instantaneous
+            # (F0 - m0 y0'' - (C y')_0 - (K y)_0) / (1 - c)
+            pan = self.pan
+            r0 = pan.damping[0] @ new.yd + pan.stiffness[0] @ new.y - pan.force[0]
+            new.force = float(kap * new.force + w * (r_p[0] - r0) / self.law.head_share)
+        return new

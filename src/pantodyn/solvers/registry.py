@@ -50,15 +50,21 @@ def make_solver(
     """Build the named solver with its structure; returns the ready-to-run solver."""
     sim = cfg.simulation
     common = dict(speed=speed, time_step=sim.time_step, x_start=x_start, x_end=x_end)
+    # the Newmark solvers' integrator: Newmark's beta, gamma, or HHT-alpha (beta, gamma derived)
+    integrator = dict(
+        beta=sim.newmark_beta,
+        gamma=sim.newmark_gamma,
+        integrator=sim.integrator,
+        alpha=sim.hht_alpha,
+    )
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
         return NewmarkSolver(
             st,
             pan,
             contact,
-            beta=sim.newmark_beta,
-            gamma=sim.newmark_gamma,
             lagrange=cfg.contact.formulation == "lagrange",
+            **integrator,
             **common,
         )
     if name in ("modal-rk4", "modal-newmark"):
@@ -73,9 +79,8 @@ def make_solver(
                 st,
                 pan,
                 contact,
-                beta=sim.newmark_beta,
-                gamma=sim.newmark_gamma,
                 lagrange=cfg.contact.formulation == "lagrange",
+                **integrator,
                 **common,
             )
         solver.basis_size = basis.shape[1]

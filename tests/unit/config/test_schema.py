@@ -15,6 +15,7 @@ from pantodyn.config.schema import (
     ModelConfig,
     Pantograph,
     Presag,
+    Simulation,
     Wire,
 )
 
@@ -170,6 +171,17 @@ def test_wire_needs_all_values_and_positive_tension():
 def test_droppers_need_exactly_one_stiffness(kwargs):
     with pytest.raises(ValidationError, match="exactly one of tension_stiffness"):
         Droppers(**kwargs)
+
+
+def test_simulation_integrator_and_hht_alpha_range():
+    sim = Simulation()
+    assert (sim.integrator, sim.hht_alpha) == ("newmark", -0.05)  # Newmark by default
+    assert Simulation(integrator="hht-alpha", hht_alpha=-1.0 / 3.0).hht_alpha == -1.0 / 3.0
+    for bad in (0.01, -0.34):
+        with pytest.raises(ValidationError, match="hht_alpha"):
+            Simulation(integrator="hht-alpha", hht_alpha=bad)
+    with pytest.raises(ValidationError, match="integrator"):
+        Simulation(integrator="rk4")
 
 
 def test_droppers_compression_ratio_is_a_fraction():
