@@ -1,0 +1,84 @@
+"""How the direct-newmark statistics converge with the time step and the element length.
+
+Runs the en50318-2002 preset at 300 km/h with direct-newmark at the refinements below, keeps
+each finished case in docs/data/direct_convergence.json (resumable) and prints a Markdown table
+with the first-order extrapolation in dt (Newmark gamma = 0.55 is first order). Usage::
+
+    python examples/direct_convergence.py [--out FILE] [--set KEY=VALUE ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import pantodyn
+from pantodyn._files import write_atomic
+from pantodyn.simulation import simulate
+
+KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "uplift_max_mm", "loss_pct")
+#: (name, time step [s], element length [m])
+CASES = (
+    ("dt 0.25 ms, h 0.5 m (default)", 2.5e-4, 0.5),
+    ("dt 0.125 ms, h 0.5 m", 1.25e-4, 0.5),
+    ("dt 0.0625 ms, h 0.5 m", 6.25e-5, 0.5),
+    ("dt 0.125 ms, h 0.25 m", 1.25e-4, 0.25),
+    ("dt 0.0625 ms, h 0.25 m", 6.25e-5, 0.25),
+    ("dt 0.0625 ms, h 0.125 m", 6.25e-5, 0.125),
+    ("dt 0.0625 ms, h 0.0625 m", 6.25e-5, 0.0625),
+)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="docs/data/direct_convergence.json")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    args = ap.parse_args()
+    out = Path(args.out)
+    done = json.loads(out.read_text()) if out.exists() else {}
+    for name, dt, h in CASES:
+        if name in done:
+            continue
+        over = [
+            "simulation.speed_kmh=300",
+            f"simulation.time_step={dt}",
+            f"mesh.element_length={h}",
+            *args.set,
+        ]
+        t0 = time.perf_counter()
+        r = simulate(pantodyn.load_config("en50318-2002", over))
+        done[name] = {
+            "overrides": over,
+            "statistics": r.statistics,
+            "counters": r.counters,
+            "n_free_dof": r.solver_settings["n_free_dof"],
+            "wall_s": time.perf_counter() - t0,
+        }
+        text = json.dumps(done, indent=1)
+        write_atomic(out, lambda tmp, text=text: Path(tmp).write_text(text))
+        print(name, r.statistics, flush=True)
+    print_table(done)
+
+
+def print_table(done: dict) -> None:
+    print("| run | DOFs | " + " | ".join(KEYS) + " |")
+    print("|---|---|" + "---|" * len(KEYS))
+    for name, res in done.items():
+        st = res["statistics"]
+        print(
+            f"| {name} | {res['n_free_dof']} | " + " | ".join(f"{st[k]:.2f}" for k in KEYS) + " |"
+        )
+    a, b = (done.get(CASES[i][0]) for i in (1, 2))
+    if a and b:
+        lim = {k: 2 * b["statistics"][k] - a["statistics"][k] for k in KEYS}
+        print(
+            "| dt → 0 (first order, h 0.5 m) | | "
+            + " | ".join(f"{lim[k]:.2f}" for k in KEYS)
+            + " |"
+        )
+
+
+if __name__ == "__main__":
+    main()
