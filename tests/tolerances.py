@@ -156,3 +156,16 @@ TRANSFER_COEFFICIENT_RTOL = 1e-10
 #: orders below the smallest error fitted (~1e-7). Measured |slope - 2| <= 4e-4. A wrong
 #: analytic velocity leaves an error that does not shrink (slope 0).
 FRAME_FD_ORDER_ATOL = 0.01
+
+# --------------------------------------------------------------------------------------------
+# The compiled modal time loop
+# --------------------------------------------------------------------------------------------
+
+#: Largest difference (relative to the array's largest entry) between a record of the compiled
+#: modal-newmark loop (solvers.fastmodal) and of the Python loop: the same operations, with
+#: the dot products and sums summed in another order (vectorised reductions against BLAS), so
+#: each step differs by a few EPS, amplified like FRICTION_EQUIVALENCE_RTOL by the step
+#: matrices' conditioning and the located contact events. Measured ~2e-11 on the short runs of
+#: tests/verification/test_fastmodal.py; a wrong term of the algorithm gives >= 1e-6, a
+#: missed event or slack dropper changes the counters.
+COMPILED_LOOP_RTOL = 1e-9

@@ -180,9 +180,13 @@ def simulate(
         count[0] = k + 1
 
     t0 = time.perf_counter()
-    engine.run(observer=observer, progress=progress)
+    if hasattr(engine, "run_recorded"):
+        # the compiled loop records the same arrays itself
+        rec_t, rec_f, rec_y, rec_c, rec_u, k = engine.run_recorded(n_rec, progress=progress)
+    else:
+        engine.run(observer=observer, progress=progress)
+        k = count[0]
     timings["dynamics_s"] = time.perf_counter() - t0
-    k = count[0]
     if k >= 3 and rec_t[k - 1] - rec_t[k - 2] < (1.0 - 1e-6) * sim.time_step:
         # a run that is not a whole number of steps ends with a shorter one: the record
         # (filtered as a uniform series) stops at the last full step, less than dt earlier
@@ -221,6 +225,7 @@ def simulate(
         "n_dof": int(cat.n_dof),
         "n_free_dof": int(len(cat.free)),
         "basis_size": int(getattr(engine, "basis_size", engine.structure.n)),
+        "time_loop": "compiled" if hasattr(engine, "run_recorded") else "python",
         "max_constraint_error_m": float(engine.max_constraint_error),
         "max_constraint_drift_m": float(getattr(engine, "max_constraint_drift", 0.0)),
         "pantodyn_version": __version__,

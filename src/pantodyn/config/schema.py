@@ -340,6 +340,12 @@ class Simulation(_Section):
         le=1.0,
         description="[-] Newmark gamma (> 1/2 damps high frequencies: see docs/dynamics.md)",
     )
+    compiled: bool = Field(
+        True,
+        description="modal-newmark: run the time loop compiled (numba) where it applies "
+        "(diagonal modal matrices, compatibility contact by a Lagrange multiplier); false "
+        "forces the Python loop (the same results to round-off)",
+    )
 
 
 class Contact(_Section):

@@ -35,6 +35,24 @@ SOLVERS = {
 }
 
 
+def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
+    """Whether ``modal-newmark`` runs the compiled time loop (solvers.fastmodal): asked for
+    (``simulation.compiled``), Newmark's integrator, compatibility contact by a Lagrange
+    multiplier, exactly diagonal modal matrices, and numba importable."""
+    sim = cfg.simulation
+    if not getattr(sim, "compiled", True):
+        return False
+    if getattr(sim, "integrator", "newmark") != "newmark":
+        return False
+    if cfg.contact.law != "compatibility" or cfg.contact.formulation != "lagrange":
+        return False
+    try:
+        from .fastmodal import supported
+    except ImportError:  # pragma: no cover - numba missing: the Python loop
+        return False
+    return supported(structure, contact, True)
+
+
 def make_solver(
     name: str,
     cfg: ModelConfig,
@@ -68,14 +86,21 @@ def make_solver(
             solver = RK4Solver(st, pan, contact, omega_max=float(np.max(omega)), **common)
         else:
             # the same integrator and contact treatment as direct-newmark: with the full basis
-            # it is the direct solver in other coordinates (tests/verification)
-            solver = NewmarkSolver(
+            # it is the direct solver in other coordinates (tests/verification); compiled
+            # where the case allows it (the same results to round-off)
+            lagrange = cfg.contact.formulation == "lagrange"
+            engine = NewmarkSolver
+            if compiled_loop(cfg, st, contact):
+                from .fastmodal import FastModalNewmarkSolver
+
+                engine = FastModalNewmarkSolver
+            solver = engine(
                 st,
                 pan,
                 contact,
                 beta=sim.newmark_beta,
                 gamma=sim.newmark_gamma,
-                lagrange=cfg.contact.formulation == "lagrange",
+                lagrange=lagrange,
                 **common,
             )
         solver.basis_size = basis.shape[1]

@@ -1,0 +1,184 @@
+"""The compiled modal-newmark time loop (solvers.fastmodal) is the Python loop, to round-off.
+
+A run of the EN 50318 line cut to two spans (h = 1 m) at 300 km/h over the whole line, with
+the preset's pantograph and damping: it loses and regains contact (16 times), droppers go
+slack (up to 4), and steps are cut at nodes and events, so every branch of the loop runs. The
+same run with strip friction, in both directions, exercises the head's share of the force in
+the multiplier, the impact and the projection. Every recorded array must equal the Python
+loop's (``simulation.compiled = false``) to round-off and every counter exactly.
+"""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+
+import pantodyn
+from pantodyn.simulation import simulate
+from pantodyn.solvers.base import SimulationError, Solver
+from pantodyn.solvers.registry import compiled_loop
+from tolerances import COMPILED_LOOP_RTOL
+
+pytest.importorskip("numba")
+from pantodyn.solvers.fastmodal import supported  # noqa: E402
+
+BASE = [
+    "line.spans=2",
+    "analysis.spans=[]",
+    "mesh.element_length=1.0",
+    "simulation.speed_kmh=300",
+    "simulation.solver='modal-newmark'",
+]
+FRICTION = {
+    "none": [],
+    "opening": ["friction.mu=0.3", "friction.transfer_coefficient=0.12"],
+    "closing": [
+        "friction.mu=0.3",
+        "friction.transfer_coefficient=0.12",
+        "friction.direction='closing'",
+    ],
+}
+RECORDS = ("time", "contact_force", "pantograph_displacement", "support_uplift")
+
+
+def _pair(extra):
+    runs = {}
+    for compiled in (True, False):
+        cfg = pantodyn.load_config(
+            "en50318-2002", BASE + extra + [f"simulation.compiled={compiled}"]
+        )
+        runs[compiled] = simulate(cfg)
+    return runs[True], runs[False]
+
+
+@pytest.fixture(scope="module", params=list(FRICTION))
+def pair(request):
+    return request.param, _pair(FRICTION[request.param])
+
+
+def test_the_compiled_loop_ran(pair):
+    _, (fast, slow) = pair
+    assert fast.solver_settings["time_loop"] == "compiled"
+    assert slow.solver_settings["time_loop"] == "python"
+
+
+def test_the_run_exercises_events_and_slack_droppers(pair):
+    _, (_, slow) = pair
+    c = slow.counters
+    assert c["contact_losses"] >= 1 and c["contact_regains"] >= 1
+    assert c["max_slack_droppers"] >= 1
+    assert c["node_crossings"] >= 1
+
+
+def test_counters_are_identical(pair):
+    _, (fast, slow) = pair
+    assert fast.counters == slow.counters
+
+
+def test_records_agree_to_round_off(pair):
+    name, (fast, slow) = pair
+    assert np.array_equal(fast.in_contact, slow.in_contact)
+    for key in RECORDS:
+        a, b = getattr(fast, key), getattr(slow, key)
+        assert a.shape == b.shape, key
+        scale = np.max(np.abs(b))
+        diff = np.max(np.abs(a - b)) / scale
+        assert diff <= COMPILED_LOOP_RTOL, f"{name}: {key} differs by {diff:.2e}"
+
+
+def test_constraint_measures_agree(pair):
+    _, (fast, slow) = pair
+    a, b = fast.solver_settings, slow.solver_settings
+    # the head is on the wire to round-off on both paths (test_dynamics_constraint's bound)
+    assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
+    assert a["max_constraint_drift_m"] == pytest.approx(
+        b["max_constraint_drift_m"], rel=COMPILED_LOOP_RTOL
+    )
+
+
+def test_statistics_agree(pair):
+    _, (fast, slow) = pair
+    for key, value in slow.statistics.items():
+        if isinstance(value, float):
+            assert fast.statistics[key] == pytest.approx(value, rel=1e-8, abs=1e-12), key
+
+
+def test_progress_is_reported_to_the_end():
+    calls = []
+    cfg = pantodyn.load_config(
+        "en50318-2002", BASE + ["analysis.spans=[1]", "simulation.end_x=60.0"]
+    )
+    r = simulate(cfg, progress=lambda done, total: calls.append((done, total)))
+    assert r.solver_settings["time_loop"] == "compiled"
+    assert calls and calls[-1][0] == calls[-1][1] == r.counters["steps"]
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+
+
+def _messages(extra):
+    out = []
+    for compiled in (True, False):
+        cfg = pantodyn.load_config(
+            "en50318-2002", BASE + extra + [f"simulation.compiled={compiled}"]
+        )
+        with pytest.raises(SimulationError) as info:
+            simulate(cfg)
+        out.append(str(info.value))
+    return out
+
+
+def test_a_runaway_reports_the_same_error():
+    # an uplift of 10 MN pushes the wire, and the head with it, 10 m up within 5 ms
+    fast, slow = _messages(["pantograph.static_uplift_force=1e7"])
+    assert fast.startswith("runaway at t = ")
+    assert fast == slow
+
+
+def test_a_non_finite_state_reports_the_same_error(monkeypatch):
+    original = Solver.initial_state
+
+    def poisoned(self):
+        state = original(self)
+        state.sd[0] = np.nan
+        return state
+
+    monkeypatch.setattr(Solver, "initial_state", poisoned)
+    fast, slow = _messages([])
+    assert fast == "numerical blow-up at t = 0.0003 s: non-finite solution"
+    assert fast == slow
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["simulation.compiled=false"],
+        ["contact.formulation='elimination'"],
+        ["contact.law='penalty'"],
+    ],
+)
+def test_unsupported_cases_fall_back_to_the_python_loop(extra):
+    cfg = pantodyn.load_config(
+        "en50318-2002", BASE + extra + ["analysis.spans=[1]", "simulation.end_x=56.0"]
+    )
+    assert simulate(cfg).solver_settings["time_loop"] == "python"
+
+
+def test_another_integrator_or_a_non_diagonal_basis_falls_back():
+    cfg = pantodyn.load_config("en50318-2002", BASE)
+    law = types.SimpleNamespace()
+    other = types.SimpleNamespace(
+        simulation=types.SimpleNamespace(compiled=True, integrator="hht"), contact=cfg.contact
+    )
+    assert not compiled_loop(other, None, law)
+    eye = np.eye(3)
+    coupled = eye.copy()
+    coupled[0, 1] = coupled[1, 0] = 1e-3
+    from pantodyn.contact import CompatibilityContact
+
+    law = CompatibilityContact()
+    st = types.SimpleNamespace(kind="modal", M=eye, C=eye, K=eye)
+    assert supported(st, law, True)
+    assert not supported(st, law, False)
+    assert not supported(types.SimpleNamespace(kind="modal", M=eye, C=coupled, K=eye), law, True)
+    assert not supported(types.SimpleNamespace(kind="fe", M=eye, C=eye, K=eye), law, True)
