@@ -360,6 +360,12 @@ class Simulation(_Section):
         description="[-] Newmark gamma (> 1/2 damps high frequencies: see docs/dynamics.md); "
         "not used with integrator = 'hht-alpha' (derived from hht_alpha there)",
     )
+    compiled: bool = Field(
+        True,
+        description="modal-newmark: run the time loop compiled (numba) where it applies "
+        "(diagonal modal matrices, compatibility contact by a Lagrange multiplier); false "
+        "forces the Python loop (the same results to round-off)",
+    )
 
 
 class Contact(_Section):
