@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_speed.py [--preset en50318-2002] [--speed 300]
-                                     [--solvers direct-newmark,modal-rk4] [--spans 5,10,20,40]
+                                     [--solvers direct-newmark,modal-newmark] [--spans 5,10,20,40]
                                      [--repeat 1] [--set section.key=value ...]
 
 For every case (the preset as it is, or with ``line.spans=N`` for each N of ``--spans``, the
@@ -55,7 +55,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="en50318-2002")
     ap.add_argument("--speed", type=float, default=300.0)
-    ap.add_argument("--solvers", default="direct-newmark,modal-rk4")
+    ap.add_argument("--solvers", default="direct-newmark,modal-newmark")
     ap.add_argument("--spans", default="", help="comma-separated line.spans values")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--set", dest="overrides", action="append", default=[])

@@ -30,6 +30,10 @@ BASE = [
     "mesh.element_length=1.0",
     "simulation.speed_kmh=300",
     "simulation.solver='modal-newmark'",
+    # the basis these cases were measured on (the defaults have since grown to 150 Hz with
+    # contact corrections: see test_default_basis_agrees_to_the_event_sensitivity)
+    "modal.max_freq=100",
+    "modal.correction='droppers'",
 ]
 FRICTION = {
     "none": [],
@@ -182,3 +186,25 @@ def test_another_integrator_or_a_non_diagonal_basis_falls_back():
     assert not supported(st, law, False)
     assert not supported(types.SimpleNamespace(kind="modal", M=eye, C=coupled, K=eye), law, True)
     assert not supported(types.SimpleNamespace(kind="fe", M=eye, C=eye, K=eye), law, True)
+
+
+def test_default_basis_agrees_to_the_event_sensitivity():
+    """The default basis (150 Hz + dropper and contact corrections) on the knuckle-leading case:
+    here the other summation order flips one slack-dropper iteration (a dropper elongation
+    within round-off of zero: measured 5497 against 5496 iterations), and the records then
+    differ by 1.1e-8 of their scale, not by round-off alone. The step's algorithm is the same
+    (every other counter, the contact events, agree); 1e-6 is the level of a wrong term
+    (COMPILED_LOOP_RTOL's note), so the records must stay well below it."""
+    extra = ["modal.max_freq=150", "modal.correction='droppers+contact'", *FRICTION["closing"]]
+    fast, slow = (
+        simulate(pantodyn.load_config("en50318-2002", BASE + extra + [f"simulation.compiled={c}"]))
+        for c in (True, False)
+    )
+    assert fast.solver_settings["time_loop"] == "compiled"
+    same = {k: v for k, v in slow.counters.items() if k != "dropper_iterations"}
+    assert {k: fast.counters[k] for k in same} == same
+    assert abs(fast.counters["dropper_iterations"] - slow.counters["dropper_iterations"]) <= 2
+    assert np.array_equal(fast.in_contact, slow.in_contact)
+    for key in RECORDS:
+        a, b = getattr(fast, key), getattr(slow, key)
+        assert np.max(np.abs(a - b)) / np.max(np.abs(b)) <= 1e-7, key

@@ -166,12 +166,12 @@ def _mode_set(cat, w2, vec) -> ModeSet:
 
 #: below this many free DOFs the dense symmetric solver (LAPACK) is faster than ARPACK
 DENSE_LIMIT = 1500
-#: up to this many free DOFs (0.5 GB per dense matrix) the dense solver is also used when many
+#: up to this many free DOFs (0.8 GB per dense matrix) the dense solver is also used when many
 #: modes are asked for: ARPACK's cost grows with the square of the modes wanted, LAPACK's not.
 #: Measured on the EN 50318 preset (4560 free DOFs, one core): all 2249 modes below 150 Hz in
 #: 46 s dense against 199 s of ARPACK for the 1692 below 100 Hz; on 4 spans (1824 DOFs) 898
 #: modes in 2.1 s dense against ~30 s
-DENSE_MAX = 8000
+DENSE_MAX = 10000
 DENSE_FRACTION = 0.1
 
 
