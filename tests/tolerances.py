@@ -162,10 +162,12 @@ FRAME_FD_ORDER_ATOL = 0.01
 # --------------------------------------------------------------------------------------------
 
 #: Largest difference (relative to the array's largest entry) between a record of the compiled
-#: modal-newmark loop (solvers.fastmodal) and of the Python loop: the same operations, with
-#: the dot products and sums summed in another order (vectorised reductions against BLAS), so
-#: each step differs by a few EPS, amplified like FRICTION_EQUIVALENCE_RTOL by the step
-#: matrices' conditioning and the located contact events. Measured ~2e-11 on the short runs of
-#: tests/verification/test_fastmodal.py; a wrong term of the algorithm gives >= 1e-6, a
+#: modal-newmark or direct-newmark loop (solvers.fastmodal) and of the Python loop: the same
+#: operations, with the dot products and sums summed in another order (vectorised reductions
+#: against BLAS; band products and substitution loops against CSR and LAPACK for the FE
+#: structure), so each step differs by a few EPS, amplified like FRICTION_EQUIVALENCE_RTOL by
+#: the step matrices' conditioning and the located contact events. Measured ~2e-11 on the
+#: short runs of tests/verification/test_fastmodal.py, ~1e-10 on those of test_fastdirect.py
+#: (and 3.4e-10 on the full EN 50318 preset); a wrong term of the algorithm gives >= 1e-6, a
 #: missed event or slack dropper changes the counters.
 COMPILED_LOOP_RTOL = 1e-9

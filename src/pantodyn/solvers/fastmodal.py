@@ -1,14 +1,28 @@
-r"""The modal Newmark time loop compiled with numba (``modal-newmark``'s fast path).
+r"""The Newmark time loop compiled with numba (the fast path of ``modal-newmark`` and
+``direct-newmark``).
 
-For a mass-normalised modal structure (M, C, K exactly diagonal), compatibility contact by a
-Lagrange multiplier and Newmark's scheme, the Python loop of :class:`~.newmark.NewmarkSolver`
-(with :class:`~.base.Solver`'s ``run`` / ``advance`` / ``_advance_to``) spends almost all its
-time in the interpreter: some forty numpy calls per step on vectors of ~1000-2300 basis
-coordinates, and the orchestration around them. The kernels below are the same algorithm,
-operation by operation, written for numba:
+For compatibility contact by a Lagrange multiplier and Newmark's scheme, the Python loop of
+:class:`~.newmark.NewmarkSolver` (with :class:`~.base.Solver`'s ``run`` / ``advance`` /
+``_advance_to``) spends much of its time in the interpreter: some forty numpy calls per step
+and the orchestration around them. The kernels below are the same algorithm, operation by
+operation, written for numba, on either structure:
 
-- :func:`_wire_at` — the contact wire under the head (Hermite functions of the element times
-  its four contact-wire basis rows, plus the static height, slope and curvature);
+- a mass-normalised modal one (M, C, K exactly diagonal; dense dropper and support rows, the
+  contact wire read through the basis rows), ~1000-2300 coordinates;
+- the FE one (M, C, K sparse, symmetric, banded in the node-by-node DOF order: a band of
+  5-6), ~4500 DOFs on the EN 50318 line.
+
+The structure's linear algebra is written once for both: M, C, K in LAPACK's upper band form
+(a modal matrix is a band of width 0) with the band product :func:`_band_mv`, the banded
+Cholesky factorisation :func:`banded_cholesky` and solve :func:`banded_solve` (for a band of
+0 the elementwise product with the inverse diagonal, to the last bit what the modal loop
+always did); the dropper and support rows dense (modal, one BLAS product) or CSR (FE); the
+contact-wire readers n, n1, n2 as dense vectors (FE: zero outside the element's free DOFs),
+with A^-1 n combined from cached unit-vector solutions on the FE structure
+(:func:`_local_solve`, ``_BlockSolve.local``).
+
+- :func:`_wire_at` — the contact wire under the head (Hermite functions of the element, on
+  its contact-wire basis rows or free DOFs, plus the static height, slope and curvature);
 - :func:`_step_contact` — ``NewmarkSolver._step_lagrange``: the multiplier, the slack-dropper
   active set with the Woodbury update, the projection (:func:`_project`);
 - :func:`_step_free` — ``NewmarkSolver._step`` in free flight (structure and pantograph
@@ -19,22 +33,27 @@ operation by operation, written for numba:
   linear interpolation of the force (loss) or of the gap (regain);
 - :func:`run_chunk` — ``Solver.run`` for a range of steps, with its checks and the record.
 
+The factorisation of the regular step (h == dt, as ``_step_length`` decides) is made once;
+the pieces that node crossings and events cut factorise afresh (``NewmarkSolver._base``).
+
 A state is a tuple ``(t, force, in_contact, s, sd, sdd, y, yd, ydd, slack)`` of fresh arrays,
 as the Python ``State``. Counters, the largest constraint error and drift and the impulse sum
 live in small work arrays; an error (non-finite solution, runaway head) is returned as a
-code, and :class:`FastModalNewmarkSolver` raises the Python path's ``SimulationError`` with
-the same message. The results equal the Python path's to round-off (the products are the same
-BLAS calls; a few small ones differ in summation order).
+code, and :class:`FastNewmarkSolver` raises the Python path's ``SimulationError`` with the
+same message. The results equal the Python path's to round-off (the same operations; sums and
+products in another order: vectorised reductions, band against CSR products, loops against
+LAPACK's substitutions).
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
+import scipy.sparse as sp
 
 from ..fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from .base import SimulationError, State
-from .newmark import NewmarkSolver
+from .newmark import NewmarkSolver, _common_band
 
 # -- indices of the work arrays -------------------------------------------------------------
 #: counters, in the order of Solver.counters
@@ -56,10 +75,10 @@ OK, BLOWUP_SOLVE, BLOWUP_STATE, RUNAWAY = 0, 1, 2, 3
 
 # the model tuple (FastModalNewmarkSolver._model), in this order
 (
-    _DM,
-    _DC,
-    _DK,
-    _INVM,
+    _ABM,
+    _ABC,
+    _ABK,
+    _FAC_M,
     _PM,
     _PC,
     _PK,
@@ -68,14 +87,24 @@ OK, BLOWUP_SOLVE, BLOWUP_STATE, RUNAWAY = 0, 1, 2, 3
     _GP,
     _NODE_X,
     _WIRE_ROWS,
+    _WIRE_IDX,
     _WIRE_STATIC,
     _B,
+    _BP,
+    _BJ,
+    _BV,
     _E0,
     _KSLACK,
     _SUPPORT_ROWS,
-    _INV_REG,
+    _SP,
+    _SJ,
+    _SV,
+    _FAC_REG,
     _INVP_REG,
-) = range(19)
+) = range(26)
+
+#: FE: unit-vector solutions kept per factorisation (an element's four DOFs and the next's)
+_UNIT_SLOTS = 8
 
 # params (float64): v, dt, x_start, t_end, beta, gamma, head share
 _V, _DT, _X0, _TEND, _BETA, _GAMMA, _SHARE = range(7)
@@ -158,11 +187,199 @@ def _small_mv(A, x):
     return out
 
 
+# -- the structure's linear algebra: diagonal (modal) or sparse banded (FE) -----------------
 @numba.njit(cache=True)
-def _wire_at(x, element, node_x, wire_rows, wire_static, wkey, wval, w):
+def _csr_mv(indptr, indices, data, x):
+    """A @ x for A in CSR form."""
+    n = indptr.shape[0] - 1
+    out = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            acc += data[k] * x[indices[k]]
+        out[i] = acc
+    return out
+
+
+@numba.njit(cache=True)
+def _band_mv(ab, x):
+    """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),
+    diagonal by diagonal: 2u + 1 vectorised passes, each a fixed-length loop (the zeros
+    inside the FE band cost less than a CSR loop's branches). For u = 0 (a diagonal modal
+    matrix) it is the elementwise product, to the last bit."""
+    u = ab.shape[0] - 1
+    n = ab.shape[1]
+    d0 = ab[u]
+    y = np.empty(n)
+    for j in range(n):
+        y[j] = d0[j] * x[j]
+    for d in range(1, u + 1):
+        # the d-th super- and subdiagonal: a[j] = A[j, j + d] = A[j + d, j]; on views, the
+        # loops vectorise (no index arithmetic inside)
+        a = ab[u - d][d:]
+        m = n - d
+        x_lo, x_hi, y_lo, y_hi = x[:m], x[d:], y[:m], y[d:]
+        for j in range(m):
+            y_hi[j] += a[j] * x_lo[j]
+        for j in range(m):
+            y_lo[j] += a[j] * x_hi[j]
+    return y
+
+
+@numba.njit(cache=True)
+def _mv_M(M, x):
+    return _band_mv(M[_ABM], x)
+
+
+@numba.njit(cache=True)
+def _mv_C(M, x):
+    return _band_mv(M[_ABC], x)
+
+
+@numba.njit(cache=True)
+def _mv_K(M, x):
+    return _band_mv(M[_ABK], x)
+
+
+@numba.njit(cache=True)
+def _rows_times(dense, indptr, indices, data, x):
+    """A @ x for a row operator given dense (modal: ``dense`` (k, m), one BLAS call; no CSR
+    form, ``indptr`` empty) or in CSR form (FE)."""
+    if indptr.shape[0] == 0:
+        return np.dot(dense, x)
+    return _csr_mv(indptr, indices, data, x)
+
+
+@numba.njit(cache=True)
+def banded_cholesky(ab):
+    """Cholesky factor of a symmetric positive definite matrix given in LAPACK's upper band
+    form (LAPACK's pbtrf, unblocked: the band is a few DOFs wide).
+
+    Parameters
+    ----------
+    ab : (u + 1, n) — ``ab[u + i - j, j] = A[i, j]`` for ``max(0, j - u) <= i <= j``
+
+    Returns
+    -------
+    fac : (n, u + 2) — A = U^T U with U's column j in row j, ``fac[j, u + i - j] = U[i, j]``
+        (``scipy.linalg.cholesky_banded(ab, lower=False)`` transposed: a column of U, which
+        both substitutions read, is contiguous), and ``fac[j, u + 1] = 1 / U[j, j]``. For
+        u = 0 (a diagonal matrix) ``fac[:, 1]`` is 1 / A itself, so that the solve is the
+        elementwise product the modal path always did. A non-positive pivot gives NaN (the
+        solution is then non-finite, which the loop reports).
+    """
+    u = ab.shape[0] - 1
+    n = ab.shape[1]
+    fac = np.zeros((n, u + 2))
+    if u == 0:
+        for j in range(n):
+            fac[j, 0] = np.sqrt(ab[0, j]) if ab[0, j] > 0.0 else np.nan
+            fac[j, 1] = 1.0 / ab[0, j]
+        return fac
+    for j in range(n):
+        k0 = max(0, j - u)
+        for i in range(k0, j + 1):
+            acc = ab[u + i - j, j]
+            for k in range(max(k0, i - u), i):
+                acc -= fac[i, u + k - i] * fac[j, u + k - j]
+            if i < j:
+                fac[j, u + i - j] = acc * fac[i, u + 1]
+            else:
+                d = np.sqrt(acc) if acc > 0.0 else np.nan
+                fac[j, u] = d
+                fac[j, u + 1] = 1.0 / d
+    return fac
+
+
+@numba.njit(cache=True)
+def banded_solve(fac, b):
+    """A^-1 b with A's factor from :func:`banded_cholesky` (LAPACK's pbtrs): U^T z = b
+    forward, U x = z backward, both reading U by columns; past the first u rows every row
+    has u band entries (fixed-length inner loops on contiguous slices: twice as fast)."""
+    u = fac.shape[1] - 2
+    n = fac.shape[0]
+    x = np.empty(n)
+    if u == 0:
+        for j in range(n):
+            x[j] = b[j] * fac[j, 1]
+        return x
+    top = min(u, n)
+    for j in range(top):
+        acc = b[j]
+        for k in range(j):
+            acc -= fac[j, u + k - j] * x[k]
+        x[j] = acc * fac[j, u + 1]
+    for j in range(top, n):
+        f = fac[j]
+        xs = x[j - u : j]
+        acc = b[j]
+        for k in range(u):
+            acc -= f[k] * xs[k]
+        x[j] = acc * f[u + 1]
+    for j in range(n - 1, top - 1, -1):
+        f = fac[j]
+        xj = x[j] * f[u + 1]
+        x[j] = xj
+        xs = x[j - u : j]
+        for k in range(u):
+            xs[k] -= f[k] * xj
+    for j in range(top - 1, -1, -1):
+        xj = x[j] * fac[j, u + 1]
+        x[j] = xj
+        for k in range(j):
+            x[k] -= fac[j, u + k - j] * xj
+    return x
+
+
+@numba.njit(cache=True)
+def _local_solve(fac, which, wk, W):
+    """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
+
+    Modal: n is dense, the solve elementwise. FE: n is nonzero only at the element's free
+    DOFs (``W[12]``), and A^-1 n is combined from the unit-vector solutions A^-1 e_r, kept
+    for the last few DOFs (the head runs forward: a new element brings two new DOFs) as
+    ``_BlockSolve.local`` does; ``which`` names the factorisation (0: the regular step's,
+    1: the mass matrix'), which must stay the same for the cache's lifetime.
+    """
+    if fac.shape[1] == 2:
+        return banded_solve(fac, wk)
+    rows, ukey, ucol, unext = W[12], W[13], W[14], W[15]
+    m = wk.shape[0]
+    slots = ukey.shape[1]
+    out = np.zeros(m)
+    for j in range(4):
+        r = rows[j]
+        if r < 0:
+            continue
+        slot = -1
+        for q in range(slots):
+            if ukey[which, q] == r:
+                slot = q
+                break
+        if slot < 0:
+            slot = unext[which]
+            unext[which] = (slot + 1) % slots
+            e = np.zeros(m)
+            e[r] = 1.0
+            ucol[which, slot] = banded_solve(fac, e)
+            ukey[which, slot] = r
+        c = wk[r]
+        col = ucol[which, slot]
+        for i in range(m):
+            out[i] += c * col[i]
+    return out
+
+
+@numba.njit(cache=True)
+def _wire_at(x, element, M, W):
     """The contact wire at x on ``element`` (< 0: the element containing x, the right one at
-    a node), as Structure.wire_point: fills ``w`` (3, m) with n, n1, n2 and ``wval`` with zs,
-    zs1, zs2. The last (x, element) is kept in ``wkey``: read again, nothing is recomputed."""
+    a node), as Structure.wire_point: fills ``w`` (3, m) with n, n1, n2 (dense: modal, the
+    Hermite functions times the element's contact-wire basis rows; FE, the Hermite functions
+    at the element's free DOFs, zero elsewhere) and ``wval`` with zs, zs1, zs2. The last
+    (x, element) is kept in ``wkey``: read again, nothing is recomputed."""
+    node_x, wire_rows, wire_idx = M[_NODE_X], M[_WIRE_ROWS], M[_WIRE_IDX]
+    wire_static = M[_WIRE_STATIC]
+    wkey, wval, w, wprev = W[2], W[3], W[4], W[12]
     n_nodes = node_x.shape[0]
     if element < 0:
         e = np.searchsorted(node_x, x, side="right") - 1
@@ -173,14 +390,27 @@ def _wire_at(x, element, node_x, wire_rows, wire_static, wkey, wval, w):
         return
     h = node_x[e + 1] - node_x[e]
     S = _shape_functions((x - node_x[e]) / h, h)
-    # the element's DOFs (w_e, w'_e, w_e+1, w'_e+1): basis rows of nodes e and e + 1
-    r0, r1 = wire_rows[e, 0], wire_rows[e, 1]
-    r2, r3 = wire_rows[e + 1, 0], wire_rows[e + 1, 1]
-    for k in range(3):
-        s0, s1, s2, s3 = S[k, 0], S[k, 1], S[k, 2], S[k, 3]
-        wk = w[k]
-        for j in range(wk.shape[0]):
-            wk[j] = s0 * r0[j] + s1 * r1[j] + s2 * r2[j] + s3 * r3[j]
+    if wire_rows.shape[0] > 0:
+        # the element's DOFs (w_e, w'_e, w_e+1, w'_e+1): basis rows of nodes e and e + 1
+        r0, r1 = wire_rows[e, 0], wire_rows[e, 1]
+        r2, r3 = wire_rows[e + 1, 0], wire_rows[e + 1, 1]
+        for k in range(3):
+            s0, s1, s2, s3 = S[k, 0], S[k, 1], S[k, 2], S[k, 3]
+            wk = w[k]
+            for j in range(wk.shape[0]):
+                wk[j] = s0 * r0[j] + s1 * r1[j] + s2 * r2[j] + s3 * r3[j]
+    else:
+        # the element's free DOFs only: clear the last element's, set this one's
+        for j in range(4):
+            r = wprev[j]
+            if r >= 0:
+                w[0, r] = w[1, r] = w[2, r] = 0.0
+        for j in range(4):
+            r = wire_idx[e + j // 2, j % 2]
+            wprev[j] = r
+            if r >= 0:
+                for k in range(3):
+                    w[k, r] = S[k, j]
     u = (wire_static[e, 0], wire_static[e, 1], wire_static[e + 1, 0], wire_static[e + 1, 1])
     for k in range(3):
         wval[k] = S[k, 0] * u[0] + S[k, 1] * u[1] + S[k, 2] * u[2] + S[k, 3] * u[3]
@@ -188,22 +418,21 @@ def _wire_at(x, element, node_x, wire_rows, wire_static, wkey, wval, w):
 
 
 @numba.njit(cache=True)
-def _regular_or(h, dt, inv_reg, invp_reg, dM, dC, dK, pm, pc, pk, a0, a1):
-    """The factorised base K + a0 M + a1 C (diagonal) and the pantograph block's inverse:
-    kept for the regular step, made afresh for the pieces (NewmarkSolver._base)."""
+def _regular_or(h, dt, M, a0, a1):
+    """The factorised base K + a0 M + a1 C and the pantograph block's inverse: kept for the
+    regular step, made afresh for the pieces (NewmarkSolver._base)."""
     if h == dt:
-        return inv_reg, invp_reg
-    inv_s = np.empty(dM.shape[0])
-    for i in range(inv_s.shape[0]):
-        inv_s[i] = 1.0 / (dK[i] + a0 * dM[i] + a1 * dC[i])
+        return M[_FAC_REG], M[_INVP_REG]
+    pm, pc, pk = M[_PM], M[_PC], M[_PK]
+    fac = banded_cholesky(M[_ABK] + a0 * M[_ABM] + a1 * M[_ABC])
     A_p = pk + a0 * np.diag(pm) + a1 * pc
-    return inv_s, np.ascontiguousarray(np.linalg.inv(A_p))
+    return fac, np.ascontiguousarray(np.linalg.inv(A_p))
 
 
 @numba.njit(cache=True)
-def _slack_system(slack, regular, inv_s, B, kslack, cache_key, cache_n, Zc, Wtc, Sc, Sinvc):
+def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, Sc, Sinvc):
     """The Woodbury pieces of the slack droppers (_BlockSolve.slack_system), one row per
-    dropper: Z (k, m) = B_i / diag(A), Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
+    dropper: Z (k, m) = A^-1 B_i, Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
     The last set of the regular step is kept in the cache arrays."""
     idx = np.flatnonzero(slack)
     k = idx.size
@@ -215,7 +444,7 @@ def _slack_system(slack, regular, inv_s, B, kslack, cache_key, cache_n, Zc, Wtc,
         Z, Wt = np.empty((k, B.shape[1])), np.empty((k, B.shape[1]))
     for j in range(k):
         i = idx[j]
-        Z[j] = B[i] * inv_s
+        Z[j] = banded_solve(fac, B[i])
         Wt[j] = kslack[i] * B[i]
     S = np.eye(k) + np.dot(Wt, Z.T)
     S_inv = np.ascontiguousarray(np.linalg.inv(S))
@@ -229,10 +458,10 @@ def _slack_system(slack, regular, inv_s, B, kslack, cache_key, cache_n, Zc, Wtc,
 
 
 @numba.njit(cache=True)
-def _dropper_slack(s, B, e0):
-    """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); B s is one
-    BLAS product, (n_droppers, m) by m: the largest single cost of a step."""
-    return (e0 + np.dot(B, s)) < 0.0
+def _dropper_slack(s, M):
+    """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, one
+    BLAS product (n_droppers, m) by m, the largest single cost of a step; FE, sparse."""
+    return (M[_E0] + _rows_times(M[_B], M[_BP], M[_BJ], M[_BV], s)) < 0.0
 
 
 @numba.njit(cache=True)
@@ -246,14 +475,12 @@ def _slack_preload(rhs, slack, kslack, e0, B):
 
 
 @numba.njit(cache=True)
-def _project(n, n1, zs, zs1, v, share, m0, invM, s, sd, y, yd):
+def _project(n, n1, zs, zs1, v, share, m0, fac_M, W, s, sd, y, yd):
     """Position and velocity back on the constraint along M^-1 Gc, in place; returns the
     drift removed [m] (NewmarkSolver._project)."""
     head = share / m0
     m = s.shape[0]
-    Minv_n = np.empty(m)
-    for i in range(m):
-        Minv_n[i] = n[i] * invM[i]
+    Minv_n = _local_solve(fac_M, 1, n, W)
     den = _dot(n, Minv_n) + head
     g = y[0] - zs - _dot(n, s)
     c = g / den
@@ -273,19 +500,19 @@ def _project(n, n1, zs, zs1, v, share, m0, invM, s, sd, y, yd):
 def _acc_contact(st, element, M, W, par):
     """Consistent accelerations in contact (NewmarkSolver._accelerations_lagrange)."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
-    dC, dK, invM, pc = M[_DC], M[_DK], M[_INVM], M[_PC]
+    fac_M, pc = M[_FAC_M], M[_PC]
     pk, pf, invMp, gp = M[_PK], M[_PF], M[_INVMP], M[_GP]
-    node_x, wire_rows, wire_static, B = M[_NODE_X], M[_WIRE_ROWS], M[_WIRE_STATIC], M[_B]
-    e0, kslack = M[_E0], M[_KSLACK]
-    wkey, wval, w = W[2], W[3], W[4]
+    B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
+    wval, w = W[3], W[4]
     v = par[_V]
-    _wire_at(par[_X0] + v * t, element, node_x, wire_rows, wire_static, wkey, wval, w)
+    _wire_at(par[_X0] + v * t, element, M, W)
     n, n1, n2 = w[0], w[1], w[2]
     zs2 = wval[2]
     m = s.shape[0]
+    Csd, Ks = _mv_C(M, sd), _mv_K(M, s)
     rhs_s = np.empty(m)
     for i in range(m):
-        rhs_s[i] = -(dC[i] * sd[i]) - dK[i] * s[i]
+        rhs_s[i] = -Csd[i] - Ks[i]
     _slack_preload(rhs_s, slack, kslack, e0, B)
     for i in np.flatnonzero(slack):
         c = kslack[i] * _dot(B[i], s)
@@ -293,10 +520,7 @@ def _acc_contact(st, element, M, W, par):
         for j in range(m):
             rhs_s[j] -= c * Bi[j]
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
-    x0_s, x1_s = np.empty(m), np.empty(m)
-    for i in range(m):
-        x0_s[i] = rhs_s[i] * invM[i]
-        x1_s[i] = n[i] * invM[i]
+    x0_s, x1_s = banded_solve(fac_M, rhs_s), _local_solve(fac_M, 1, n, W)
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
     rest = v * v * zs2 + 2.0 * v * _dot(n1, sd) + v * v * _dot(n2, s)
     ka_x0 = x0_p[0] - _dot(n, x0_s)
@@ -311,16 +535,17 @@ def _acc_contact(st, element, M, W, par):
 @numba.njit(cache=True)
 def _acc_free(st, M):
     """Consistent accelerations in free flight (NewmarkSolver._accelerations, general path:
-    the slack droppers' stiffness change on the right-hand side, the mass diagonal)."""
+    the slack droppers' stiffness change on the right-hand side, the mass matrix)."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
-    dC, dK, invM, pc = M[_DC], M[_DK], M[_INVM], M[_PC]
+    fac_M, pc = M[_FAC_M], M[_PC]
     pk, pf, invMp, B = M[_PK], M[_PF], M[_INVMP], M[_B]
     e0, kslack = M[_E0], M[_KSLACK]
     m = s.shape[0]
     rhs_s = np.zeros(m)
     _slack_preload(rhs_s, slack, kslack, e0, B)
+    Csd, Ks = _mv_C(M, sd), _mv_K(M, s)
     for i in range(m):
-        rhs_s[i] = rhs_s[i] - dC[i] * sd[i] - dK[i] * s[i]
+        rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
     for i in np.flatnonzero(slack):
         c = _dot(kslack[i] * B[i], s)
         if c != 0.0:
@@ -328,9 +553,7 @@ def _acc_free(st, M):
             for j in range(m):
                 rhs_s[j] -= c * Bi[j]
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
-    sdd_new = np.empty(m)
-    for i in range(m):
-        sdd_new[i] = rhs_s[i] * invM[i]
+    sdd_new = banded_solve(fac_M, rhs_s)
     return (t, 0.0, False, s, sd, sdd_new, y, yd, _small_mv(invMp, rhs_p), slack)
 
 
@@ -339,33 +562,32 @@ def _step_contact(st, h, element, M, W, par, ipar):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
     slack-dropper active set (Woodbury), the projection."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
-    dM, dC, dK, invM = M[_DM], M[_DC], M[_DK], M[_INVM]
-    pm, pc, pk, pf = M[_PM], M[_PC], M[_PK], M[_PF]
-    gp, node_x, wire_rows, wire_static = M[_GP], M[_NODE_X], M[_WIRE_ROWS], M[_WIRE_STATIC]
-    B, e0, kslack, inv_reg = M[_B], M[_E0], M[_KSLACK], M[_INV_REG]
-    invp_reg = M[_INVP_REG]
-    cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W
+    fac_M, pm, pc, pf = M[_FAC_M], M[_PM], M[_PC], M[_PF]
+    gp, B, e0, kslack = M[_GP], M[_B], M[_E0], M[_KSLACK]
+    cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     v, dt = par[_V], par[_DT]
     t1 = t + h
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
-    _wire_at(par[_X0] + v * t1, element, node_x, wire_rows, wire_static, wkey, wval, w)
+    _wire_at(par[_X0] + v * t1, element, M, W)
     n, n1, n2 = w[0], w[1], w[2]
     zs, zs1, zs2 = wval[0], wval[1], wval[2]
-    inv_s, inv_p = _regular_or(h, dt, inv_reg, invp_reg, dM, dC, dK, pm, pc, pk, a0, a1)
+    fac, inv_p = _regular_or(h, dt, M, a0, a1)
     m = s.shape[0]
     # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC; the constraint c.Q = d1; x1 along Gc
-    hM_s, hC_s, rhs_s = np.empty(m), np.empty(m), np.empty(m)
-    c_s, x1_s, vn1 = np.empty(m), np.empty(m), np.empty(m)
+    hM_s, hC_s = np.empty(m), np.empty(m)
+    c_s, vn1 = np.empty(m), np.empty(m)
     m2v, mvv = -2.0 * v, -v * v
     for i in range(m):
-        hM = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-        hC = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-        hM_s[i], hC_s[i] = hM, hC
-        rhs_s[i] = dM[i] * hM + dC[i] * hC
+        hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+        hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
         vn1[i] = m2v * n1[i]
         c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
-        x1_s[i] = n[i] * inv_s[i]
+    MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+    rhs_s = np.empty(m)
+    for i in range(m):
+        rhs_s[i] = MhM[i] + ChC[i]
+    x1_s = _local_solve(fac, 0, n, W) if h == dt else banded_solve(fac, n)
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
     rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
     c_p0 = a0
@@ -380,15 +602,13 @@ def _step_contact(st, h, element, M, W, par, ipar):
         cnt[_ITER] += 1
         rhs = rhs_s.copy()
         _slack_preload(rhs, slack, kslack, e0, B)
-        x0_s = np.empty(m)
-        for i in range(m):
-            x0_s[i] = rhs[i] * inv_s[i]
+        x0_s = banded_solve(fac, rhs)
         cx0 = _dot(c_s, x0_s) + c_p0 * x0_p[0]
         Q_s = np.empty(m)
         if np.any(slack):
             # Woodbury: x_j -> x_j - Z u_j, u_j = S^-1 W^T x_j
             Z, Wt, S, S_inv = _slack_system(
-                slack, h == dt, inv_s, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
+                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
             u0 = np.dot(S_inv, np.dot(Wt, x0_s))
             u1 = np.dot(S_inv, np.dot(Wt, x1_s))
@@ -401,7 +621,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
             lam = (d1 - cx0) / cx1
             for i in range(m):
                 Q_s[i] = x0_s[i] + lam * x1_s[i]
-        new_slack = _dropper_slack(Q_s, B, e0)
+        new_slack = _dropper_slack(Q_s, M)
         if np.array_equal(new_slack, slack):
             settled = True
             break
@@ -417,7 +637,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         Qdd_s[i] = a0 * Q_s[i] - hM_s[i]
         Qd_s[i] = a1 * Q_s[i] - hC_s[i]
     Qdd_p, Qd_p = a0 * Q_p - hM_p, a1 * Q_p - hC_p
-    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], invM, Q_s, Qd_s, Q_p, Qd_p)
+    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], fac_M, W, Q_s, Qd_s, Q_p, Qd_p)
     fst[_DRIFT] = max(fst[_DRIFT], drift)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
 
@@ -427,21 +647,23 @@ def _step_free(st, h, M, W, par, ipar):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
-    dM, dC, dK, pm = M[_DM], M[_DC], M[_DK], M[_PM]
-    pc, pk, pf, B = M[_PC], M[_PK], M[_PF], M[_B]
-    e0, kslack, inv_reg, invp_reg = M[_E0], M[_KSLACK], M[_INV_REG], M[_INVP_REG]
-    cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W
+    pm, pc, pf, B = M[_PM], M[_PC], M[_PF], M[_B]
+    e0, kslack = M[_E0], M[_KSLACK]
+    cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     dt, gamma = par[_DT], par[_GAMMA]
     t1 = t + h
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
-    inv_s, inv_p = _regular_or(h, dt, inv_reg, invp_reg, dM, dC, dK, pm, pc, pk, a0, a1)
+    fac, inv_p = _regular_or(h, dt, M, a0, a1)
     m = s.shape[0]
+    hM_s, hC_s = np.empty(m), np.empty(m)
+    for i in range(m):
+        hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+        hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+    MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
     base = np.empty(m)
     for i in range(m):
-        hM = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-        hC = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-        base[i] = dM[i] * hM + dC[i] * hC
+        base[i] = MhM[i] + ChC[i]
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
     rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
     # the pantograph alone: its solution does not depend on the slack set
@@ -454,17 +676,17 @@ def _step_free(st, h, M, W, par, ipar):
         cnt[_ITER] += 1
         R = np.zeros(m)
         _slack_preload(R, slack, kslack, e0, B)
-        Q_s = np.empty(m)
         for i in range(m):
-            Q_s[i] = (R[i] + base[i]) * inv_s[i]
+            R[i] += base[i]
+        Q_s = banded_solve(fac, R)
         if np.any(slack):
             Z, Wt, S, S_inv = _slack_system(
-                slack, h == dt, inv_s, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
+                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
             corr = np.dot(Z.T, np.linalg.solve(S, np.dot(Wt, Q_s)))
             for i in range(m):
                 Q_s[i] -= corr[i]
-        new_slack = _dropper_slack(Q_s, B, e0)
+        new_slack = _dropper_slack(Q_s, M)
         if np.array_equal(new_slack, slack):
             settled = True
             break
@@ -509,16 +731,15 @@ def _release(st, element, M, W, par):
 @numba.njit(cache=True)
 def _impact(st, element, M, W, par):
     """Contact regained: inelastic impact of head on wire, then in contact (Solver.impact)."""
-    cnt, fst, wkey, wval, w = W[0], W[1], W[2], W[3], W[4]
+    cnt, fst, wval, w = W[0], W[1], W[3], W[4]
     cnt[_REGAINS] += 1
     t, force, _, s, sd, sdd, y, yd, ydd, slack = st
-    invM, pm = M[_INVM], M[_PM]
-    node_x, wire_rows, wire_static = M[_NODE_X], M[_WIRE_ROWS], M[_WIRE_STATIC]
+    pm = M[_PM]
     v, share = par[_V], par[_SHARE]
-    _wire_at(par[_X0] + v * t, element, node_x, wire_rows, wire_static, wkey, wval, w)
+    _wire_at(par[_X0] + v * t, element, M, W)
     n, n1 = w[0], w[1]
     zd = v * wval[1] + v * _dot(n1, s) + _dot(n, sd)
-    Minv_n = n * invM
+    Minv_n = _local_solve(M[_FAC_M], 1, n, W)
     P = max(yd[0] - zd, 0.0) / (share / pm[0] + _dot(n, Minv_n))
     fst[_IMPULSE] += P
     sd_new = sd + Minv_n * P
@@ -530,10 +751,8 @@ def _impact(st, element, M, W, par):
 @numba.njit(cache=True)
 def _gap(st, element, M, W, par):
     """Head height minus wire height under it [m] (Solver.gap)."""
-    wkey, wval, w = W[2], W[3], W[4]
-    node_x, wire_rows, wire_static = M[_NODE_X], M[_WIRE_ROWS], M[_WIRE_STATIC]
-    _wire_at(par[_X0] + par[_V] * st[0], element, node_x, wire_rows, wire_static, wkey, wval, w)
-    return st[6][0] - (wval[0] + _dot(w[0], st[3]))
+    _wire_at(par[_X0] + par[_V] * st[0], element, M, W)
+    return st[6][0] - (W[3][0] + _dot(W[4][0], st[3]))
 
 
 # -- the loop ----------------------------------------------------------------------------------
@@ -629,7 +848,6 @@ def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, 
     """
     cnt, fst, err = W[0], W[1], W[5]
     dt, t_end = par[_DT], par[_TEND]
-    support_rows = M[_SUPPORT_ROWS]
     for k in range(k0, k1):
         h = min(dt, t_end - st[0])
         if h <= 1e-12:
@@ -652,7 +870,7 @@ def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, 
         rec_f[k] = st[1]
         rec_y[k] = y
         rec_c[k] = st[2]
-        rec_u[k] = np.dot(support_rows, st[3])
+        rec_u[k] = _rows_times(M[_SUPPORT_ROWS], M[_SP], M[_SJ], M[_SV], st[3])
     return st, k1 - 1
 
 
@@ -666,19 +884,45 @@ def diagonal(A) -> np.ndarray | None:
 
 
 def supported(structure, contact, lagrange: bool) -> bool:
-    """Whether the compiled loop applies: a modal structure with exactly diagonal M, C, K and
-    compatibility contact by a Lagrange multiplier."""
+    """Whether the compiled loop applies: compatibility contact by a Lagrange multiplier on a
+    modal structure with exactly diagonal M, C, K or on the FE structure (sparse, symmetric,
+    narrow-banded M, C, K: :func:`~.newmark._common_band`)."""
     from ..contact.compatibility import CompatibilityContact
 
-    if structure.kind != "modal" or not isinstance(contact, CompatibilityContact):
+    if not isinstance(contact, CompatibilityContact) or not lagrange:
         return False
-    if not lagrange:
-        return False
-    return all(diagonal(A) is not None for A in (structure.M, structure.C, structure.K))
+    if structure.kind == "modal":
+        return all(diagonal(A) is not None for A in (structure.M, structure.C, structure.K))
+    if structure.kind == "fe":
+        return _common_band(structure.K, structure.M, structure.C) is not None
+    return False
 
 
-class FastModalNewmarkSolver(NewmarkSolver):
-    """:class:`NewmarkSolver` on a diagonal modal structure with its time loop compiled.
+def _csr(A):
+    """(indptr, indices, data) of a sparse matrix."""
+    A = sp.csr_matrix(A)
+    A.sort_indices()
+    return (
+        np.ascontiguousarray(A.indptr, dtype=np.int64),
+        np.ascontiguousarray(A.indices, dtype=np.int64),
+        np.ascontiguousarray(A.data, dtype=float),
+    )
+
+
+def _dense_or_csr(A, m: int, dense_rows: bool = False):
+    """A row operator (k, m) for :func:`_rows_times`: (dense, indptr, indices, data), dense
+    for a modal structure (an empty ``indptr``), CSR for the FE one (the dense array then
+    holds its rows, which the kernels read one by one, or nothing)."""
+    if sp.issparse(A):
+        dense = np.ascontiguousarray(A.toarray()) if dense_rows else np.zeros((A.shape[0], 0))
+        return (dense, *_csr(A))
+    empty = np.zeros(0, dtype=np.int64)
+    return (np.ascontiguousarray(A, dtype=float), empty, empty.copy(), np.zeros(0))
+
+
+class FastNewmarkSolver(NewmarkSolver):
+    """:class:`NewmarkSolver` with its time loop compiled, on a diagonal modal structure
+    (``modal-newmark``) or on the FE structure (``direct-newmark``).
 
     ``run`` (with an observer) is the Python loop, unchanged; :meth:`run_recorded` runs the
     compiled loop and returns what :func:`pantodyn.simulation.simulate` records.
@@ -691,34 +935,48 @@ class FastModalNewmarkSolver(NewmarkSolver):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        if not supported(self.structure, self.law, self.lagrange):
-            raise ValueError("the compiled modal loop needs diagonal M, C, K and Lagrange contact")
+        if self.hht or not supported(self.structure, self.law, self.lagrange):
+            raise ValueError(
+                "the compiled loop needs Newmark's integrator, diagonal modal or banded FE "
+                "M, C, K and Lagrange contact"
+            )
         self.impulse_total = 0.0
 
     def _model(self):
         """The constant arrays the kernels read (see the tuple's unpacking in them)."""
         st, pan = self.structure, self.pan
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-        dM, dC, dK = (diagonal(A) for A in (st.M, st.C, st.K))
         a0, a1, *_ = self._coefficients(self.dt)
         m = st.n
-        # contact-wire displacement and slope basis rows per node (zero where not free)
+        fe = st.kind == "fe"
+        if fe:
+            abK, abM, abC = (f(a) for a in self._band)
+        else:
+            abK, abM, abC = (f(diagonal(A)[None, :]) for A in (st.K, st.M, st.C))
+        # contact-wire displacement and slope DOFs per node (-1 where not free)
         mesh = st.cat.mesh
         n_nodes = len(mesh.x)
         base = DOF_PER_NODE * np.arange(n_nodes) + WIRE_OFFSET["contact_wire"]
         dofs = np.stack([base, base + 1], axis=1)  # (n_nodes, 2)
         idx = st._free_index[dofs]
-        wire_rows = np.zeros((n_nodes, 2, m))
-        ok = idx >= 0
-        wire_rows[ok] = st.basis[idx[ok]]
+        if fe:
+            wire_rows = np.zeros((0, 2, 0))
+            wire_idx = np.ascontiguousarray(idx, dtype=np.int64)
+        else:
+            # their basis rows (zero where not free)
+            wire_rows = np.zeros((n_nodes, 2, m))
+            ok = idx >= 0
+            wire_rows[ok] = st.basis[idx[ok]]
+            wire_idx = np.zeros((0, 2), dtype=np.int64)
         wire_static = f(st.cat.static.u[dofs])
         g_p = self._head_share()
         A_p = pan.stiffness + a0 * np.diag(pan.mass) + a1 * pan.damping
+        B_ops = _dense_or_csr(self._B, m, dense_rows=True)
         return (
-            f(dM),
-            f(dC),
-            f(dK),
-            f(1.0 / dM),
+            abM,
+            abC,
+            abK,
+            banded_cholesky(abM),
             f(pan.mass),
             f(pan.damping),
             f(pan.stiffness),
@@ -727,12 +985,13 @@ class FastModalNewmarkSolver(NewmarkSolver):
             f(g_p),
             f(mesh.x),
             wire_rows,
+            wire_idx,
             wire_static,
-            f(self._B),
+            *B_ops,
             f(self._static_elongation),
             f(self._slack_stiffness),
-            f(st.support_rows),
-            f(1.0 / np.diag(st.K + a0 * st.M + a1 * st.C)),
+            *_dense_or_csr(st.support_rows, m),
+            banded_cholesky(abK + a0 * abM + a1 * abC),
             f(np.linalg.inv(A_p)),
         )
 
@@ -750,6 +1009,10 @@ class FastModalNewmarkSolver(NewmarkSolver):
             np.zeros((n_d, m)),
             np.zeros(n_d * n_d),
             np.zeros(n_d * n_d),
+            np.full(4, -1, dtype=np.int64),  # FE: the wire's last free DOFs (-1: none)
+            np.full((2, _UNIT_SLOTS), -1, dtype=np.int64),  # FE: unit solutions' DOFs
+            np.zeros((2, _UNIT_SLOTS, m if self.structure.kind == "fe" else 0)),  # and them
+            np.zeros(2, dtype=np.int64),  # the next slot to replace
         )
 
     def run_recorded(self, n_rec: int, progress=None):
@@ -778,7 +1041,7 @@ class FastModalNewmarkSolver(NewmarkSolver):
         rec_c = np.zeros(n_rec, dtype=bool)
         rec_u = np.zeros((n_rec, self.structure.support_rows.shape[0]))
         rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
-        rec_u[0] = np.asarray(self.structure.support_rows) @ state.s
+        rec_u[0] = self.structure.support_rows @ state.s
         st = (
             float(state.t),
             float(state.force),

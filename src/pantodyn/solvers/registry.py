@@ -36,9 +36,10 @@ SOLVERS = {
 
 
 def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
-    """Whether ``modal-newmark`` runs the compiled time loop (solvers.fastmodal): asked for
-    (``simulation.compiled``), Newmark's integrator, compatibility contact by a Lagrange
-    multiplier, exactly diagonal modal matrices, and numba importable."""
+    """Whether ``modal-newmark`` or ``direct-newmark`` runs the compiled time loop
+    (solvers.fastmodal): asked for (``simulation.compiled``), Newmark's integrator,
+    compatibility contact by a Lagrange multiplier, exactly diagonal modal matrices or the
+    banded FE ones, and numba importable."""
     sim = cfg.simulation
     if not getattr(sim, "compiled", True):
         return False
@@ -77,7 +78,12 @@ def make_solver(
     )
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
-        return NewmarkSolver(
+        engine = NewmarkSolver
+        if compiled_loop(cfg, st, contact):
+            from .fastmodal import FastNewmarkSolver
+
+            engine = FastNewmarkSolver
+        return engine(
             st,
             pan,
             contact,
@@ -97,9 +103,9 @@ def make_solver(
             lagrange = cfg.contact.formulation == "lagrange"
             engine = NewmarkSolver
             if compiled_loop(cfg, st, contact):
-                from .fastmodal import FastModalNewmarkSolver
+                from .fastmodal import FastNewmarkSolver
 
-                engine = FastModalNewmarkSolver
+                engine = FastNewmarkSolver
             solver = engine(
                 st,
                 pan,

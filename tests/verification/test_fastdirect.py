@@ -1,0 +1,250 @@
+"""The compiled direct-newmark time loop (solvers.fastmodal on the FE structure) is the Python
+loop, to round-off; its banded Cholesky kernels are LAPACK's.
+
+The run of test_fastmodal.py on the full FE model: the EN 50318 line cut to two spans
+(h = 1 m) at 300 km/h over the whole line, with the preset's pantograph and damping. It loses
+and regains contact (30 times), droppers go slack (up to 4), steps are cut at nodes and
+events, so every branch of the loop runs; with strip friction in both directions as well.
+Every recorded array must equal the Python loop's (``simulation.compiled = false``) to
+round-off and every counter exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+import pantodyn
+from pantodyn.simulation import simulate
+from pantodyn.solvers.base import SimulationError, Solver
+from tolerances import COMPILED_LOOP_RTOL, EPS
+
+pytest.importorskip("numba")
+from pantodyn.solvers import fastmodal  # noqa: E402
+from pantodyn.solvers.newmark import _common_band  # noqa: E402
+
+BASE = [
+    "line.spans=2",
+    "analysis.spans=[]",
+    "mesh.element_length=1.0",
+    "simulation.speed_kmh=300",
+    "simulation.solver='direct-newmark'",
+]
+FRICTION = {
+    "none": [],
+    "opening": ["friction.mu=0.3", "friction.transfer_coefficient=0.12"],
+}
+#: the closing direction: see test_closing_friction_agrees_to_the_event_sensitivity
+CLOSING = [
+    "friction.mu=0.3",
+    "friction.transfer_coefficient=0.12",
+    "friction.direction='closing'",
+]
+RECORDS = ("time", "contact_force", "pantograph_displacement", "support_uplift")
+
+
+def _pair(extra):
+    runs = {}
+    for compiled in (True, False):
+        cfg = pantodyn.load_config(
+            "en50318-2002", BASE + extra + [f"simulation.compiled={compiled}"]
+        )
+        runs[compiled] = simulate(cfg)
+    return runs[True], runs[False]
+
+
+@pytest.fixture(scope="module", params=list(FRICTION))
+def pair(request):
+    return request.param, _pair(FRICTION[request.param])
+
+
+def test_the_compiled_loop_ran(pair):
+    _, (fast, slow) = pair
+    assert fast.solver_settings["time_loop"] == "compiled"
+    assert slow.solver_settings["time_loop"] == "python"
+    assert fast.solver_settings["basis_size"] == fast.solver_settings["n_free_dof"]
+
+
+def test_the_run_exercises_events_and_slack_droppers(pair):
+    _, (_, slow) = pair
+    c = slow.counters
+    assert c["contact_losses"] >= 1 and c["contact_regains"] >= 1
+    assert c["max_slack_droppers"] >= 1
+    assert c["node_crossings"] >= 1
+
+
+def test_counters_are_identical(pair):
+    _, (fast, slow) = pair
+    assert fast.counters == slow.counters
+
+
+def test_records_agree_to_round_off(pair):
+    name, (fast, slow) = pair
+    assert np.array_equal(fast.in_contact, slow.in_contact)
+    for key in RECORDS:
+        a, b = getattr(fast, key), getattr(slow, key)
+        assert a.shape == b.shape, key
+        scale = np.max(np.abs(b))
+        diff = np.max(np.abs(a - b)) / scale
+        assert diff <= COMPILED_LOOP_RTOL, f"{name}: {key} differs by {diff:.2e}"
+
+
+def test_constraint_measures_agree(pair):
+    _, (fast, slow) = pair
+    a, b = fast.solver_settings, slow.solver_settings
+    assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
+    assert a["max_constraint_drift_m"] == pytest.approx(
+        b["max_constraint_drift_m"], rel=COMPILED_LOOP_RTOL
+    )
+
+
+def test_statistics_agree(pair):
+    _, (fast, slow) = pair
+    for key, value in slow.statistics.items():
+        if isinstance(value, float):
+            assert fast.statistics[key] == pytest.approx(value, rel=1e-8, abs=1e-12), key
+
+
+def test_closing_friction_agrees_to_the_event_sensitivity():
+    """Closing friction: at t = 1.1265 s (step 4507) the head chatters, losing and regaining
+    contact twice within one step, and whether a piece ends in contact is decided by the sign
+    of a gap of 9e-14 m and then -6e-15 m (the Python loop's values), i.e. by round-off. There
+    the compiled loop takes one piece step more (dropper iterations 5497 against 5496; every
+    other counter, and the contact flags, agree), and the records then differ by 2.0e-8 of
+    their scale (before it by less than 1e-12), not by round-off alone: the modal loop's
+    event sensitivity (test_fastmodal.test_default_basis_agrees_to_the_event_sensitivity).
+    1e-6 is the level of a wrong term (COMPILED_LOOP_RTOL's note), so the records must stay
+    well below it."""
+    fast, slow = _pair(CLOSING)
+    assert fast.solver_settings["time_loop"] == "compiled"
+    same = {k: v for k, v in slow.counters.items() if k != "dropper_iterations"}
+    assert {k: fast.counters[k] for k in same} == same
+    assert abs(fast.counters["dropper_iterations"] - slow.counters["dropper_iterations"]) <= 2
+    assert np.array_equal(fast.in_contact, slow.in_contact)
+    for key in RECORDS:
+        a, b = getattr(fast, key), getattr(slow, key)
+        assert np.max(np.abs(a - b)) / np.max(np.abs(b)) <= 1e-7, key
+    a, b = fast.solver_settings, slow.solver_settings
+    assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
+
+
+def test_a_runaway_reports_the_same_error():
+    out = []
+    for compiled in (True, False):
+        cfg = pantodyn.load_config(
+            "en50318-2002",
+            BASE + ["pantograph.static_uplift_force=1e7", f"simulation.compiled={compiled}"],
+        )
+        with pytest.raises(SimulationError) as info:
+            simulate(cfg)
+        out.append(str(info.value))
+    assert out[0].startswith("runaway at t = ")
+    assert out[0] == out[1]
+
+
+def test_a_non_finite_state_reports_the_same_error(monkeypatch):
+    original = Solver.initial_state
+
+    def poisoned(self):
+        state = original(self)
+        state.sd[0] = np.nan
+        return state
+
+    monkeypatch.setattr(Solver, "initial_state", poisoned)
+    out = []
+    for compiled in (True, False):
+        cfg = pantodyn.load_config("en50318-2002", BASE + [f"simulation.compiled={compiled}"])
+        with pytest.raises(SimulationError) as info:
+            simulate(cfg)
+        out.append(str(info.value))
+    assert out[0].startswith("numerical blow-up at t = ")
+    assert out[0] == out[1]
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["simulation.compiled=false"],
+        ["contact.formulation='elimination'"],
+        ["contact.law='penalty'"],
+        ["simulation.integrator='hht-alpha'"],
+    ],
+)
+def test_unsupported_cases_fall_back_to_the_python_loop(extra):
+    cfg = pantodyn.load_config(
+        "en50318-2002", BASE + extra + ["analysis.spans=[1]", "simulation.end_x=56.0"]
+    )
+    assert simulate(cfg).solver_settings["time_loop"] == "python"
+
+
+# -- the banded kernels against LAPACK (scipy) ---------------------------------------------
+def _random_band(n: int, u: int, seed: int) -> np.ndarray:
+    """Upper band form of a random symmetric, diagonally dominant (so SPD) matrix."""
+    rng = np.random.default_rng(seed)
+    ab = rng.uniform(-1.0, 1.0, (u + 1, n))
+    for d in range(1, u + 1):
+        ab[u - d, :d] = 0.0  # outside the matrix
+    ab[u] = 2.0 * (u + 1) + rng.uniform(0.0, 1.0, n)
+    return ab
+
+
+def _fe_band_matrices():
+    """K + a0 M + a1 C of the two-span FE model at its time step (the matrix the loop
+    factorises) in upper band form, and the sparse K and M."""
+    from pantodyn.solvers.structure import fe_structure
+
+    cfg = pantodyn.load_config("en50318-2002", BASE)
+    st = fe_structure(pantodyn.build_catenary(cfg), cfg.damping)
+    abK, abM, abC = _common_band(st.K, st.M, st.C)
+    dt = cfg.simulation.time_step
+    beta, gamma = cfg.simulation.newmark_beta, cfg.simulation.newmark_gamma
+    return abK + abM / (beta * dt * dt) + gamma / (beta * dt) * abC, (st.K, st.M)
+
+
+@pytest.mark.parametrize(("n", "u"), [(40, 1), (57, 3), (200, 5), (64, 6), (5, 6)])
+def test_banded_cholesky_is_lapacks(n, u):
+    ab = _random_band(n, u, seed=n + u)
+    fac = fastmodal.banded_cholesky(ab)
+    ref = sla.cholesky_banded(ab, lower=False)
+    # LAPACK's pbtrf and the loops take the same operations in another order
+    assert np.max(np.abs(fac[:, : u + 1].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
+    assert np.allclose(fac[:, u + 1], 1.0 / ref[u], rtol=50 * EPS, atol=0.0)
+    rng = np.random.default_rng(1)
+    b = rng.standard_normal(n)
+    x, x_ref = fastmodal.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
+    assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
+
+
+def test_banded_kernels_on_the_fe_step_matrix():
+    ab, (K, M) = _fe_band_matrices()
+    u = ab.shape[0] - 1
+    assert 1 <= u <= 8
+    fac = fastmodal.banded_cholesky(ab)
+    ref = sla.cholesky_banded(ab, lower=False)
+    assert np.max(np.abs(fac[:, : u + 1].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
+    b = np.random.default_rng(2).standard_normal(ab.shape[1])
+    x, x_ref = fastmodal.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
+    # both backward stable: they differ by the matrix' conditioning times EPS at most (measured
+    # 4.5e-16 relative: this matrix is well conditioned, a0 M dominating)
+    assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
+    # the symmetric band product is the sparse one
+    abK = _common_band(K, M, M)[0]
+    y = fastmodal._band_mv(abK, b)
+    y_ref = K @ b
+    assert np.max(np.abs(y - y_ref)) <= 1e3 * EPS * np.max(np.abs(K).sum(axis=1)) * np.max(
+        np.abs(b)
+    )
+
+
+def test_a_diagonal_band_is_the_elementwise_solve():
+    """u = 0 (a diagonal modal matrix): factor and solve are 1/d and b/d to the last bit, as
+    the modal loop always computed them."""
+    d = np.random.default_rng(3).uniform(1.0, 2.0, 30)
+    fac = fastmodal.banded_cholesky(d[None, :])
+    b = np.random.default_rng(4).standard_normal(30)
+    assert np.array_equal(fastmodal.banded_solve(fac, b), b * (1.0 / d))
+    assert np.array_equal(fastmodal._band_mv(d[None, :], b), d * b)
+    A = sp.diags(d).tocsr()
+    assert np.array_equal(A @ b, fastmodal._band_mv(d[None, :], b))
