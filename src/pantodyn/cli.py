@@ -418,6 +418,15 @@ def _simulate(cfg, speed, args, label: str):
     if args.quiet or args.json:
         return simulate(cfg, speed_kmh=speed, solver=args.solver, contact=args.contact)
     err = Console(stderr=True)
+    solver = args.solver or cfg.simulation.solver
+    if cfg.simulation.compiled and solver in ("direct-newmark", "modal-newmark"):
+        from .solvers.fastmodal import cache_present
+
+        if not cache_present():
+            err.print(
+                "note: the first run after an install compiles the time loop (numba), "
+                "about 2-3 minutes, once; later runs load it"
+            )
     with Progress(
         TextColumn("{task.description}"),
         BarColumn(),

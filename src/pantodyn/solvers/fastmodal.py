@@ -883,6 +883,20 @@ def diagonal(A) -> np.ndarray | None:
     return d if np.count_nonzero(A) == np.count_nonzero(d) else None
 
 
+def cache_present() -> bool:
+    """Whether numba's on-disk cache of these kernels exists (beside this module), i.e. whether
+    the first compiled run of this install has happened; without it the first run compiles the
+    loop, which takes minutes. A heuristic: numba may also keep its cache elsewhere
+    (``NUMBA_CACHE_DIR``, or a user cache when this folder is read-only)."""
+    import os
+    from pathlib import Path
+
+    folders = [Path(__file__).resolve().parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(any(f.rglob("fastmodal.run_chunk*.nbi")) for f in folders if f.is_dir())
+
+
 def supported(structure, contact, lagrange: bool) -> bool:
     """Whether the compiled loop applies: compatibility contact by a Lagrange multiplier on a
     modal structure with exactly diagonal M, C, K or on the FE structure (sparse, symmetric,
