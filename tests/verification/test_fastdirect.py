@@ -19,7 +19,16 @@ import scipy.sparse as sp
 import pantodyn
 from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
-from tolerances import COMPILED_LOOP_RTOL, EPS
+from tolerances import EPS
+
+from .compiled_loop_checks import (
+    assert_agree_to_the_event_sensitivity,
+    assert_constraint_measures_agree,
+    assert_exercises_events_and_slack_droppers,
+    assert_records_agree,
+    assert_statistics_agree,
+    run_pair,
+)
 
 pytest.importorskip("numba")
 from pantodyn.solvers import fastmodal  # noqa: E402
@@ -42,17 +51,10 @@ CLOSING = [
     "friction.transfer_coefficient=0.12",
     "friction.direction='closing'",
 ]
-RECORDS = ("time", "contact_force", "pantograph_displacement", "support_uplift")
 
 
 def _pair(extra):
-    runs = {}
-    for compiled in (True, False):
-        cfg = pantodyn.load_config(
-            "en50318-2002", BASE + extra + [f"simulation.compiled={compiled}"]
-        )
-        runs[compiled] = simulate(cfg)
-    return runs[True], runs[False]
+    return run_pair(BASE, extra)
 
 
 @pytest.fixture(scope="module", params=list(FRICTION))
@@ -69,10 +71,7 @@ def test_the_compiled_loop_ran(pair):
 
 def test_the_run_exercises_events_and_slack_droppers(pair):
     _, (_, slow) = pair
-    c = slow.counters
-    assert c["contact_losses"] >= 1 and c["contact_regains"] >= 1
-    assert c["max_slack_droppers"] >= 1
-    assert c["node_crossings"] >= 1
+    assert_exercises_events_and_slack_droppers(slow)
 
 
 def test_counters_are_identical(pair):
@@ -82,29 +81,17 @@ def test_counters_are_identical(pair):
 
 def test_records_agree_to_round_off(pair):
     name, (fast, slow) = pair
-    assert np.array_equal(fast.in_contact, slow.in_contact)
-    for key in RECORDS:
-        a, b = getattr(fast, key), getattr(slow, key)
-        assert a.shape == b.shape, key
-        scale = np.max(np.abs(b))
-        diff = np.max(np.abs(a - b)) / scale
-        assert diff <= COMPILED_LOOP_RTOL, f"{name}: {key} differs by {diff:.2e}"
+    assert_records_agree(name, fast, slow)
 
 
 def test_constraint_measures_agree(pair):
     _, (fast, slow) = pair
-    a, b = fast.solver_settings, slow.solver_settings
-    assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
-    assert a["max_constraint_drift_m"] == pytest.approx(
-        b["max_constraint_drift_m"], rel=COMPILED_LOOP_RTOL
-    )
+    assert_constraint_measures_agree(fast, slow)
 
 
 def test_statistics_agree(pair):
     _, (fast, slow) = pair
-    for key, value in slow.statistics.items():
-        if isinstance(value, float):
-            assert fast.statistics[key] == pytest.approx(value, rel=1e-8, abs=1e-12), key
+    assert_statistics_agree(fast, slow)
 
 
 def test_closing_friction_agrees_to_the_event_sensitivity():
@@ -118,14 +105,7 @@ def test_closing_friction_agrees_to_the_event_sensitivity():
     1e-6 is the level of a wrong term (COMPILED_LOOP_RTOL's note), so the records must stay
     well below it."""
     fast, slow = _pair(CLOSING)
-    assert fast.solver_settings["time_loop"] == "compiled"
-    same = {k: v for k, v in slow.counters.items() if k != "dropper_iterations"}
-    assert {k: fast.counters[k] for k in same} == same
-    assert abs(fast.counters["dropper_iterations"] - slow.counters["dropper_iterations"]) <= 2
-    assert np.array_equal(fast.in_contact, slow.in_contact)
-    for key in RECORDS:
-        a, b = getattr(fast, key), getattr(slow, key)
-        assert np.max(np.abs(a - b)) / np.max(np.abs(b)) <= 1e-7, key
+    assert_agree_to_the_event_sensitivity("closing", fast, slow)
     a, b = fast.solver_settings, slow.solver_settings
     assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
 
