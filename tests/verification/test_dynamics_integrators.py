@@ -88,8 +88,9 @@ def _solver(kind, st, dt, **kw):
     )
 
 
-def _free_flight(sol, s0):
-    """March sol._step in free flight from s = s0, y = 0 at rest; returns t, s(t), y0(t)."""
+def _free_flight(sol, s0, n_steps=None):
+    """March sol._step in free flight from s = s0, y = 0 at rest for ``n_steps`` steps (default:
+    DURATION); returns t, s(t), y0(t)."""
     n = sol.structure.n
     state = State(
         t=0.0,
@@ -105,7 +106,7 @@ def _free_flight(sol, s0):
     )
     state = sol._accelerations(state, False)  # consistent initial accelerations (Newmark)
     ts, ss, ys = [0.0], [state.s.copy()], [state.y[0]]
-    for _ in range(int(round(DURATION / sol.dt))):
+    for _ in range(int(round(DURATION / sol.dt)) if n_steps is None else n_steps):
         state = sol._step(state, sol.dt, False)
         assert not state.in_contact and state.force == 0.0
         ts.append(state.t)

@@ -23,7 +23,6 @@ import pytest
 
 from pantodyn.analysis import lowpass
 from pantodyn.contact import CompatibilityContact
-from pantodyn.solvers.base import State
 from pantodyn.solvers.newmark import NewmarkSolver
 
 from . import test_dynamics_energy as energy
@@ -139,25 +138,8 @@ def test_hht_in_contact_head_on_one_mode_is_second_order(formulation):
 
 def _march_free(sol, n_steps):
     """The one-mode wire from q = 1 at rest, n_steps of sol._step in free flight: q_n."""
-    n = sol.structure.n
-    state = State(
-        t=0.0,
-        s=np.ones(n),
-        sd=np.zeros(n),
-        sdd=np.zeros(n),
-        y=np.zeros(1),
-        yd=np.zeros(1),
-        ydd=np.zeros(1),
-        force=0.0,
-        in_contact=False,
-        slack=np.zeros(0, dtype=bool),
-    )
-    state = sol._accelerations(state, False)
-    qs = [state.s[0]]
-    for _ in range(n_steps):
-        state = sol._step(state, sol.dt, False)
-        qs.append(state.s[0])
-    return np.array(qs)
+    _, s, _ = sdof._free_flight(sol, np.ones(sol.structure.n), n_steps)
+    return s[:, 0]
 
 
 @pytest.mark.parametrize("alpha", [-0.05, -0.1, -0.3])
