@@ -19,7 +19,7 @@ from pantodyn._files import write_atomic
 from pantodyn.simulation import simulate
 
 KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "uplift_max_mm", "loss_pct")
-#: (name, time step [s], element length [m])
+#: (name, time step [s], element length [m], further overrides...)
 CASES = (
     ("dt 0.25 ms, h 0.5 m (default)", 2.5e-4, 0.5),
     ("dt 0.125 ms, h 0.5 m", 1.25e-4, 0.5),
@@ -30,6 +30,8 @@ CASES = (
     ("dt 0.0625 ms, h 0.0625 m", 6.25e-5, 0.0625),
     ("dt 0.03125 ms, h 0.125 m", 3.125e-5, 0.125),
     ("dt 0.03125 ms, h 0.0625 m", 3.125e-5, 0.0625),
+    ("HHT-α −0.05, dt 0.125 ms, h 0.25 m", 1.25e-4, 0.25, "simulation.integrator=hht-alpha"),
+    ("HHT-α −0.05, dt 0.0625 ms, h 0.125 m", 6.25e-5, 0.125, "simulation.integrator=hht-alpha"),
 )
 
 
@@ -40,13 +42,14 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     done = json.loads(out.read_text()) if out.exists() else {}
-    for name, dt, h in CASES:
+    for name, dt, h, *extra in CASES:
         if name in done:
             continue
         over = [
             "simulation.speed_kmh=300",
             f"simulation.time_step={dt}",
             f"mesh.element_length={h}",
+            *extra,
             *args.set,
         ]
         t0 = time.perf_counter()

@@ -171,3 +171,22 @@ FRAME_FD_ORDER_ATOL = 0.01
 #: (and 3.4e-10 on the full EN 50318 preset); a wrong term of the algorithm gives >= 1e-6, a
 #: missed event or slack dropper changes the counters.
 COMPILED_LOOP_RTOL = 1e-9
+
+# --------------------------------------------------------------------------------------------
+# Momentum balance of the pantograph (test_dynamics_momentum.py)
+# --------------------------------------------------------------------------------------------
+
+#: |2 g(dt/2) - g(dt)| / |g(dt/2)| for the balance gap g, which is first order in dt with a
+#: zero limit (events inside steps). The event count changes by a few between the two runs,
+#: each event's share of the gap being irregular: measured 0.02 at dt 0.125 / 0.0625 ms on
+#: the 3-span line; 0.3 leaves 15x margin and still fails a gap with a non-zero limit of a
+#: third of the gap (a missing impulse or force term is ~4 times the gap there).
+MOMENTUM_EXTRAPOLATION_RTOL = 0.3
+
+#: Share of the change of the impulses' contribution to the mean (h 0.5 -> 0.25 m) that may
+#: show in the mean: the balance fixes the mean up to the first-order event gap and the
+#: end-state terms, both below the impulses' share. Measured on the 3-span line at dt
+#: 0.0625 ms: the share falls 0.32 N, the mean moves 0.061 N (0.19 of it; 0.006 N from h 0.25
+#: to 0.125 m), the mean without the impulses 0.38 N. 0.3 fails a record that leaves even a
+#: third of the impulses out.
+MESH_MEAN_SHARE = 0.3

@@ -2,6 +2,12 @@
 
 How the statistics are taken (shared/reference/en50318.md, section 1):
 
+0. Impacts.  A contact law with rigid contact (displacement compatibility) regains contact by an
+   inelastic impact: an impulse ``P`` [N s], not a force.  The record carries it beside the
+   force, in the sample ending the step it falls in; the force that is filtered is the record
+   plus ``P / dt`` there (:func:`with_impulses`), so the filtered force carries all the momentum
+   the head gave the wire and its mean closes the pantograph's momentum balance.  The loss of
+   contact (point 4) looks at the force alone.
 1. The contact force is low-pass filtered at ``cutoff_hz`` (20 Hz by default) with a zero-phase
    Butterworth filter: a ``order``-th order design in second-order sections run forward and
    backward (:func:`scipy.signal.sosfiltfilt`), so the effective magnitude response is
@@ -289,6 +295,31 @@ def contact_statistics(
     }
 
 
+def with_impulses(time: np.ndarray, force: np.ndarray, impulse: np.ndarray | None) -> np.ndarray:
+    """The force record with each step's impact impulse spread over that step.
+
+    Parameters
+    ----------
+    time : (nt,) array [s] — uniformly spaced sample times
+    force : (nt,) array [N] — the (finite) contact force at each sample
+    impulse : (nt,) array [N s] or None — impulse of the impacts in the step ending at each
+        sample (0 where there was none); None: no impacts
+
+    Returns
+    -------
+    (nt,) array [N]: ``force + impulse / dt``, so that a sum over samples times dt (the mean,
+    the integral) counts every impulse once.  The impulse sits up to one step from the
+    instant it acted: far below what a 20 Hz filter resolves at any usable step.
+    """
+    force = np.asarray(force, dtype=float)
+    if impulse is None:
+        return force
+    impulse = np.asarray(impulse, dtype=float)
+    if impulse.shape != force.shape:
+        raise ValueError(f"impulse must have shape {force.shape} like force, got {impulse.shape}")
+    return force + impulse / _uniform_step(np.asarray(time, dtype=float))
+
+
 def statistics_from_record(
     time: np.ndarray,
     position: np.ndarray,
@@ -300,6 +331,7 @@ def statistics_from_record(
     cutoff_hz: float = 20.0,
     order: int = 4,
     loss_threshold: float = 0.0,
+    impulse: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Filter a whole record, then take the statistics of its analysis section.
 
@@ -322,13 +354,17 @@ def statistics_from_record(
         Butterworth order of one pass (``analysis.filter_order``).
     loss_threshold : float [N]
         Raw force at or below which contact counts as lost (``analysis.loss_threshold``).
+    impulse : (nt,) array [N s], optional
+        Impact impulses per step (see :func:`with_impulses`); filtered with the force.
 
     Returns
     -------
     dict
         As :func:`contact_statistics`.
     """
-    filtered = lowpass(time, force_raw, cutoff_hz=cutoff_hz, order=order)
+    filtered = lowpass(
+        time, with_impulses(time, force_raw, impulse), cutoff_hz=cutoff_hz, order=order
+    )
     window = analysis_window(support_x, spans)
     return contact_statistics(
         position,

@@ -16,7 +16,9 @@ support (coordinate)       support            1      support number, 1-based fro
 mass (coordinate)          mass               1      pantograph mass index, 0 = head
 position                   time               m      pantograph position along the line
 contact_force              time               N      contact force, unfiltered
-contact_force_filtered     time               N      contact force, low-pass (analysis.cutoff_hz)
+contact_force_filtered     time               N      contact force, low-pass (analysis.cutoff_hz),
+                                                     impact impulses included
+contact_impulse            time               N s    impact impulses in the step ending here
 head_displacement          time               m      pantograph head displacement, z up
 in_contact                 time               1      1 in contact, 0 not (int8; bool in memory)
 pantograph_displacement    time, mass         m      displacement of each pantograph mass, z up
@@ -51,7 +53,16 @@ NETCDF_ENGINE = "netcdf4"
 _VARIABLES: dict[str, tuple[tuple[str, ...], str, str]] = {
     "position": (("time",), "m", "pantograph position along the line"),
     "contact_force": (("time",), "N", "contact force, unfiltered"),
-    "contact_force_filtered": (("time",), "N", "contact force, zero-phase low-pass filtered"),
+    "contact_force_filtered": (
+        ("time",),
+        "N",
+        "contact force with the impact impulses, zero-phase low-pass filtered",
+    ),
+    "contact_impulse": (
+        ("time",),
+        "N s",
+        "impulse of the contact-regain impacts in the step ending at this sample",
+    ),
     "head_displacement": (("time",), "m", "pantograph head vertical displacement, z up"),
     "in_contact": (("time",), "1", "head in contact with the contact wire (1) or not (0)"),
     "pantograph_displacement": (
@@ -103,7 +114,8 @@ class Result:
     contact_force : (nt,) array [N]
         Contact force, unfiltered.
     contact_force_filtered : (nt,) array [N]
-        Contact force low-pass filtered over the whole record (``analysis.cutoff_hz``).
+        Contact force plus the impact impulses (``contact_impulse / dt``), low-pass filtered
+        over the whole record (``analysis.cutoff_hz``).
     head_displacement : (nt,) array [m]
         Pantograph head vertical displacement, z up.
     in_contact : (nt,) bool array
@@ -126,6 +138,9 @@ class Result:
         Human-readable detail of the status.
     counters : dict of str -> int
         Work counters (steps, contact losses, ...).
+    contact_impulse : (nt,) array [N s], optional
+        Impulse of the inelastic impacts that regain contact in the step ending at each sample
+        (displacement compatibility; zero for penalty contact).  None: zeros.
 
     The arrays are stored as read-only copies; the dataclass is frozen.
     """
@@ -145,6 +160,7 @@ class Result:
     status: str = "ok"
     message: str = ""
     counters: dict[str, int] = field(default_factory=dict)
+    contact_impulse: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         def put(name: str, value: Any) -> None:
@@ -155,7 +171,15 @@ class Result:
             raise ValueError(f"Result.time must be 1-D, got shape {time.shape}")
         nt = time.size
         put("time", time)
-        for name in ("position", "contact_force", "contact_force_filtered", "head_displacement"):
+        if self.contact_impulse is None:
+            put("contact_impulse", np.zeros(nt))
+        for name in (
+            "position",
+            "contact_force",
+            "contact_force_filtered",
+            "contact_impulse",
+            "head_displacement",
+        ):
             arr = _frozen_array(getattr(self, name), float)
             if arr.shape != (nt,):
                 raise ValueError(f"Result.{name} must have shape ({nt},), got {arr.shape}")
@@ -270,7 +294,8 @@ def load_result(path: str | Path) -> Result:
     ) as ds:
         ds = ds.load()
     attrs = ds.attrs
-    arrays = {name: ds[name].values for name in _VARIABLES}
+    # files written before contact_impulse existed have none (their filter had no impulses)
+    arrays = {name: ds[name].values for name in _VARIABLES if name in ds}
     for name in _BOOL_VARIABLES:
         arrays[name] = arrays[name].astype(bool)
     return Result(

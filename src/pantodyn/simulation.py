@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .analysis import analysis_window, lowpass, statistics_from_record
+from .analysis import analysis_window, lowpass, statistics_from_record, with_impulses
 from .config import ConfigError, ModelConfig, load_config
 from .constants import KMH
 from .contact import CompatibilityContact, PenaltyContact
@@ -165,6 +165,7 @@ def simulate(
     rec_y = np.zeros((n_rec, pan.n))
     rec_c = np.zeros(n_rec, dtype=bool)
     rec_u = np.zeros((n_rec, n_sup))
+    rec_j = np.zeros(n_rec)  # impulse total so far [N s]
     support_uplift = matvec(engine.structure.support_rows)
     count = [0]
 
@@ -177,12 +178,13 @@ def simulate(
         rec_y[k] = state.y
         rec_c[k] = state.in_contact
         rec_u[k] = support_uplift(state.s)
+        rec_j[k] = engine.impulse_total
         count[0] = k + 1
 
     t0 = time.perf_counter()
     if hasattr(engine, "run_recorded"):
         # the compiled loop records the same arrays itself
-        rec_t, rec_f, rec_y, rec_c, rec_u, k = engine.run_recorded(n_rec, progress=progress)
+        rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, k = engine.run_recorded(n_rec, progress=progress)
     else:
         engine.run(observer=observer, progress=progress)
         k = count[0]
@@ -192,11 +194,13 @@ def simulate(
         # (filtered as a uniform series) stops at the last full step, less than dt earlier
         k -= 1
     rec_t, rec_f, rec_y, rec_c, rec_u = rec_t[:k], rec_f[:k], rec_y[:k], rec_c[:k], rec_u[:k]
+    # the impulse of the impacts in the step ending at each sample
+    rec_p = np.diff(rec_j[:k], prepend=0.0)
     position = x_start + v * rec_t
 
     t0 = time.perf_counter()
     an = cfg.analysis
-    filtered = lowpass(rec_t, rec_f, an.cutoff_hz, an.filter_order)
+    filtered = lowpass(rec_t, with_impulses(rec_t, rec_f, rec_p), an.cutoff_hz, an.filter_order)
     stats = statistics_from_record(
         rec_t,
         position,
@@ -208,6 +212,7 @@ def simulate(
         cutoff_hz=an.cutoff_hz,
         order=an.filter_order,
         loss_threshold=an.loss_threshold,
+        impulse=rec_p,
     )
     timings["post_s"] = time.perf_counter() - t0
     settings = {
@@ -242,6 +247,7 @@ def simulate(
         position=position,
         contact_force=rec_f,
         contact_force_filtered=filtered,
+        contact_impulse=rec_p,
         head_displacement=rec_y[:, 0],
         in_contact=rec_c,
         pantograph_displacement=rec_y,

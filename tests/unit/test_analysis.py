@@ -9,6 +9,7 @@ from pantodyn.analysis import (
     contact_statistics,
     lowpass,
     statistics_from_record,
+    with_impulses,
 )
 
 DT = 2.5e-4  # [s]
@@ -248,3 +249,18 @@ def test_statistics_from_record_filters_whole_record_then_windows():
     assert stats["std"] == pytest.approx(ideal.std(), rel=0.005)
     assert stats["max"] == pytest.approx(140.0, abs=0.2)
     assert stats["min"] == pytest.approx(90.0, abs=0.2)
+
+
+def test_with_impulses_adds_each_impulse_once():
+    dt = 2.5e-4
+    time = np.arange(400) * dt
+    force = np.full(400, 100.0)
+    impulse = np.zeros(400)
+    impulse[[10, 200]] = (0.05, 0.02)
+    total = with_impulses(time, force, impulse)
+    # the integral over the samples gains exactly the impulses; nothing else changes
+    assert np.sum(total - force) * dt == pytest.approx(0.07, rel=1e-12)
+    assert np.count_nonzero(total - force) == 2
+    np.testing.assert_array_equal(with_impulses(time, force, None), force)
+    with pytest.raises(ValueError, match="impulse must have shape"):
+        with_impulses(time, force, impulse[:-1])

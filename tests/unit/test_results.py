@@ -8,7 +8,13 @@ import pytest
 import xarray as xr
 
 import pantodyn
-from pantodyn.analysis import STATISTICS_KEYS, analysis_window, contact_statistics, lowpass
+from pantodyn.analysis import (
+    STATISTICS_KEYS,
+    analysis_window,
+    contact_statistics,
+    lowpass,
+    with_impulses,
+)
 from pantodyn.results import Result, load_result
 
 ARRAYS = (
@@ -16,6 +22,7 @@ ARRAYS = (
     "position",
     "contact_force",
     "contact_force_filtered",
+    "contact_impulse",
     "head_displacement",
     "in_contact",
     "pantograph_displacement",
@@ -35,7 +42,11 @@ def synthetic_result(dt: float = 1e-3) -> Result:
     raw = 115.0 + 30.0 * np.sin(2 * np.pi * position / span) + 15.0 * np.sin(2 * np.pi * 80 * time)
     raw[(position > 300.0) & (position < 300.5)] = 0.0
     in_contact = raw > 0.0
-    filtered = lowpass(time, raw, cfg.analysis.cutoff_hz, cfg.analysis.filter_order)
+    impulse = np.zeros_like(raw)
+    impulse[np.argmax(position >= 300.5)] = 0.05  # the regain's impact [N s]
+    filtered = lowpass(
+        time, with_impulses(time, raw, impulse), cfg.analysis.cutoff_hz, cfg.analysis.filter_order
+    )
     head = 0.04 * np.sin(2 * np.pi * position / span) ** 2
     n_masses = len(cfg.pantograph.masses)
     pantograph = np.column_stack([head * 0.5**k for k in range(n_masses)])
@@ -49,6 +60,7 @@ def synthetic_result(dt: float = 1e-3) -> Result:
         position=position,
         contact_force=raw,
         contact_force_filtered=filtered,
+        contact_impulse=impulse,
         head_displacement=head,
         in_contact=in_contact,
         pantograph_displacement=pantograph,
@@ -184,3 +196,13 @@ def test_failed_first_write_leaves_nothing(result, tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="boom"):
         result.write_netcdf(tmp_path / "run.nc")
     assert os.listdir(tmp_path) == []
+
+
+def test_file_without_impulses_loads_with_zeros(result, tmp_path):
+    """Files written before contact_impulse existed still load (their filter had none)."""
+    ds = result.to_dataset().drop_vars("contact_impulse")
+    path = tmp_path / "old.nc"
+    ds.to_netcdf(path, engine="netcdf4")
+    back = load_result(path)
+    assert not np.any(back.contact_impulse)
+    np.testing.assert_array_equal(back.contact_force_filtered, result.contact_force_filtered)

@@ -10,7 +10,13 @@ import pantodyn
 from pantodyn.simulation import simulate
 from tolerances import COMPILED_LOOP_RTOL
 
-RECORDS = ("time", "contact_force", "pantograph_displacement", "support_uplift")
+RECORDS = (
+    "time",
+    "contact_force",
+    "contact_impulse",
+    "pantograph_displacement",
+    "support_uplift",
+)
 
 
 def run_pair(base, extra):
@@ -37,6 +43,10 @@ def assert_records_agree(name, fast, slow, rtol=COMPILED_LOOP_RTOL):
         a, b = getattr(fast, key), getattr(slow, key)
         assert a.shape == b.shape, key
         scale = np.max(np.abs(b))
+        if key == "contact_impulse":
+            # an impulse enters the results only as P / dt added to the force: measure it on
+            # the force's scale (its own maximum comes from a difference of velocities)
+            scale = np.max(np.abs(slow.contact_force)) * (slow.time[1] - slow.time[0])
         diff = np.max(np.abs(a - b)) / scale
         assert diff <= rtol, f"{name}: {key} differs by {diff:.2e}"
 

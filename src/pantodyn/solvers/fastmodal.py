@@ -840,8 +840,9 @@ def _advance(st, h, M, W, par, ipar):
 
 
 @numba.njit(cache=True)
-def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u):
-    """Steps k0..k1-1 (1-based, as Solver.run) with the run's checks; step k recorded at k.
+def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j):
+    """Steps k0..k1-1 (1-based, as Solver.run) with the run's checks; step k recorded at k
+    (rec_j: the impulse total [N s] so far, as ``Solver.impulse_total``).
 
     Returns the state and the number of the last step taken (k0 - 1: none); a run that has
     reached its end returns ``n_steps + 1``; an error leaves its code in W[5].
@@ -871,6 +872,7 @@ def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, 
         rec_y[k] = y
         rec_c[k] = st[2]
         rec_u[k] = _rows_times(M[_SUPPORT_ROWS], M[_SP], M[_SJ], M[_SV], st[3])
+        rec_j[k] = fst[_IMPULSE]
     return st, k1 - 1
 
 
@@ -1040,7 +1042,8 @@ class FastNewmarkSolver(NewmarkSolver):
         Returns
         -------
         t (n_rec,) [s], force (n_rec,) [N], y (n_rec, n_p) [m], in_contact (n_rec,) bool,
-        support uplift (n_rec, n_supports) [m], and the number of recorded states.
+        support uplift (n_rec, n_supports) [m], impulse total so far (n_rec,) [N s], and the
+        number of recorded states.
         """
         state = self.initial_state()
         n_steps = int(np.ceil(self.t_end / self.dt - 1e-9))
@@ -1054,6 +1057,7 @@ class FastNewmarkSolver(NewmarkSolver):
         rec_y = np.zeros((n_rec, self.pan.n))
         rec_c = np.zeros(n_rec, dtype=bool)
         rec_u = np.zeros((n_rec, self.structure.support_rows.shape[0]))
+        rec_j = np.zeros(n_rec)
         rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
         rec_u[0] = self.structure.support_rows @ state.s
         st = (
@@ -1069,7 +1073,7 @@ class FastNewmarkSolver(NewmarkSolver):
         while k <= n_steps:
             k1 = min(k + self.chunk, n_steps + 1)
             st, last = run_chunk(
-                st, k, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u
+                st, k, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j
             )
             self._collect(W)
             self._raise(W)
@@ -1080,7 +1084,7 @@ class FastNewmarkSolver(NewmarkSolver):
                 progress(last, n_steps)
         self.final_state = self._state(st)
         count = min(self.counters["steps"] + 1, n_rec)
-        return rec_t, rec_f, rec_y, rec_c, rec_u, count
+        return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, count
 
     @staticmethod
     def _state(st) -> State:
