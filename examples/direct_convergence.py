@@ -4,7 +4,7 @@ Runs the en50318-2002 preset at 300 km/h with direct-newmark at the refinements 
 each finished case in docs/data/direct_convergence.json (resumable) and prints a Markdown table
 with the first-order extrapolation in dt (Newmark gamma = 0.55 is first order). Usage::
 
-    python examples/direct_convergence.py [--out FILE] [--set KEY=VALUE ...]
+    python examples/direct_convergence.py [--out FILE] [--set KEY=VALUE ...] [--match TEXT]
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from pantodyn._files import write_atomic
 from pantodyn.simulation import simulate
 
 KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "uplift_max_mm", "loss_pct")
+HHT = "simulation.integrator=hht-alpha"
 #: (name, time step [s], element length [m], further overrides...)
 CASES = (
     ("dt 0.25 ms, h 0.5 m (default)", 2.5e-4, 0.5),
@@ -30,8 +31,13 @@ CASES = (
     ("dt 0.0625 ms, h 0.0625 m", 6.25e-5, 0.0625),
     ("dt 0.03125 ms, h 0.125 m", 3.125e-5, 0.125),
     ("dt 0.03125 ms, h 0.0625 m", 3.125e-5, 0.0625),
-    ("HHT-α −0.05, dt 0.125 ms, h 0.25 m", 1.25e-4, 0.25, "simulation.integrator=hht-alpha"),
-    ("HHT-α −0.05, dt 0.0625 ms, h 0.125 m", 6.25e-5, 0.125, "simulation.integrator=hht-alpha"),
+    ("HHT-α −0.05, dt 0.25 ms, h 0.5 m", 2.5e-4, 0.5, HHT),
+    ("HHT-α −0.05, dt 0.125 ms, h 0.5 m", 1.25e-4, 0.5, HHT),
+    ("HHT-α −0.05, dt 0.125 ms, h 0.25 m", 1.25e-4, 0.25, HHT),
+    ("HHT-α −0.05, dt 0.0625 ms, h 0.25 m", 6.25e-5, 0.25, HHT),
+    ("HHT-α −0.05, dt 0.0625 ms, h 0.125 m", 6.25e-5, 0.125, HHT),
+    ("HHT-α −0.05, dt 0.03125 ms, h 0.125 m", 3.125e-5, 0.125, HHT),
+    ("HHT-α −0.05, dt 0.03125 ms, h 0.0625 m", 3.125e-5, 0.0625, HHT),
 )
 
 
@@ -39,11 +45,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/data/direct_convergence.json")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--match", default="", help="run only the cases whose name contains this")
     args = ap.parse_args()
     out = Path(args.out)
     done = json.loads(out.read_text()) if out.exists() else {}
     for name, dt, h, *extra in CASES:
-        if name in done:
+        if name in done or args.match not in name:
             continue
         over = [
             "simulation.speed_kmh=300",

@@ -176,12 +176,17 @@ COMPILED_LOOP_RTOL = 1e-9
 # Momentum balance of the pantograph (test_dynamics_momentum.py)
 # --------------------------------------------------------------------------------------------
 
-#: |2 g(dt/2) - g(dt)| / |g(dt/2)| for the balance gap g, which is first order in dt with a
-#: zero limit (events inside steps). The event count changes by a few between the two runs,
-#: each event's share of the gap being irregular: measured 0.02 at dt 0.125 / 0.0625 ms on
-#: the 3-span line; 0.3 leaves 15x margin and still fails a gap with a non-zero limit of a
-#: third of the gap (a missing impulse or force term is ~4 times the gap there).
-MOMENTUM_EXTRAPOLATION_RTOL = 0.3
+#: Largest |g(dt/2)| / |g(dt)| of the balance gap g taken from the step means: first order
+#: gives 0.5, second 0.25; measured 0.34 and 0.39 (dt 0.25 -> 0.125 -> 0.0625 ms, 3 spans; the
+#: integrator's gamma-weighting of the force jumps at events is first order with a small
+#: coefficient). 0.6 at two successive halvings fails a gap with a non-zero limit, which
+#: would give ratios towards 1.
+MOMENTUM_HALVING_RATIO = 0.6
+
+#: Largest |gap of the step means| / |gap of the sampled force with the impulses|: measured
+#: 0.39, 0.29, 0.23 at dt 0.25, 0.125, 0.0625 ms; 0.5 fails a step record that misses the
+#: pieces of the steps cut by events (then the two gaps are equal).
+MOMENTUM_STEP_MEAN_SHARE = 0.5
 
 #: Share of the change of the impulses' contribution to the mean (h 0.5 -> 0.25 m) that may
 #: show in the mean: the balance fixes the mean up to the first-order event gap and the

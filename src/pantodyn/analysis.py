@@ -2,12 +2,14 @@
 
 How the statistics are taken (shared/reference/en50318.md, section 1):
 
-0. Impacts.  A contact law with rigid contact (displacement compatibility) regains contact by an
-   inelastic impact: an impulse ``P`` [N s], not a force.  The record carries it beside the
-   force, in the sample ending the step it falls in; the force that is filtered is the record
-   plus ``P / dt`` there (:func:`with_impulses`), so the filtered force carries all the momentum
-   the head gave the wire and its mean closes the pantograph's momentum balance.  The loss of
-   contact (point 4) looks at the force alone.
+0. What is filtered.  Contact is lost and regained inside steps, and with rigid contact
+   (displacement compatibility) a regain is an inelastic impact: an impulse ``P`` [N s], not a
+   force.  The solver therefore also records each step's momentum, the integral of the force
+   over the pieces the step is cut into plus the impulses, as a step-mean force; the series
+   filtered is those step means centred on the sample times (:func:`centred_step_means`), so
+   the filtered force carries all the momentum the head gave the wire and its mean closes the
+   pantograph's momentum balance.  The loss of contact (point 4) looks at the sampled force
+   and contact state.
 1. The contact force is low-pass filtered at ``cutoff_hz`` (20 Hz by default) with a zero-phase
    Butterworth filter: a ``order``-th order design in second-order sections run forward and
    backward (:func:`scipy.signal.sosfiltfilt`), so the effective magnitude response is
@@ -295,29 +297,29 @@ def contact_statistics(
     }
 
 
-def with_impulses(time: np.ndarray, force: np.ndarray, impulse: np.ndarray | None) -> np.ndarray:
-    """The force record with each step's impact impulse spread over that step.
+def centred_step_means(step_mean: np.ndarray) -> np.ndarray:
+    """The samples to filter: each step's mean force, centred on the sample times.
 
     Parameters
     ----------
-    time : (nt,) array [s] — uniformly spaced sample times
-    force : (nt,) array [N] — the (finite) contact force at each sample
-    impulse : (nt,) array [N s] or None — impulse of the impacts in the step ending at each
-        sample (0 where there was none); None: no impacts
+    step_mean : (nt,) array [N]
+        Mean contact force over the step ending at each sample, impact impulses included
+        (``contact_force_step_mean``: (integral of F_c over the step + impulses) / dt); the
+        first entry is the force at the first sample.
 
     Returns
     -------
-    (nt,) array [N]: ``force + impulse / dt``, so that a sum over samples times dt (the mean,
-    the integral) counts every impulse once.  The impulse sits up to one step from the
-    instant it acted: far below what a 20 Hz filter resolves at any usable step.
+    (nt,) array [N]: the mean of the two steps around each sample (the last: its own step), so
+    that every step's momentum is counted once and sits where it acted (a step mean alone lags
+    by dt/2). A force sampled at step ends would miss what happens inside a step cut by a loss
+    or regain of contact (a first-order error in dt of the mean), and an impact's impulse
+    entirely.
     """
-    force = np.asarray(force, dtype=float)
-    if impulse is None:
-        return force
-    impulse = np.asarray(impulse, dtype=float)
-    if impulse.shape != force.shape:
-        raise ValueError(f"impulse must have shape {force.shape} like force, got {impulse.shape}")
-    return force + impulse / _uniform_step(np.asarray(time, dtype=float))
+    m = np.asarray(step_mean, dtype=float)
+    out = m.copy()
+    if m.size >= 3:
+        out[1:-1] = 0.5 * (m[1:-1] + m[2:])
+    return out
 
 
 def statistics_from_record(
@@ -331,7 +333,7 @@ def statistics_from_record(
     cutoff_hz: float = 20.0,
     order: int = 4,
     loss_threshold: float = 0.0,
-    impulse: np.ndarray | None = None,
+    step_mean: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Filter a whole record, then take the statistics of its analysis section.
 
@@ -354,17 +356,18 @@ def statistics_from_record(
         Butterworth order of one pass (``analysis.filter_order``).
     loss_threshold : float [N]
         Raw force at or below which contact counts as lost (``analysis.loss_threshold``).
-    impulse : (nt,) array [N s], optional
-        Impact impulses per step (see :func:`with_impulses`); filtered with the force.
+    step_mean : (nt,) array [N], optional
+        The step means of the force with the impact impulses (see :func:`centred_step_means`),
+        filtered instead of ``force_raw`` when given (the loss of contact still looks at
+        ``force_raw``).
 
     Returns
     -------
     dict
         As :func:`contact_statistics`.
     """
-    filtered = lowpass(
-        time, with_impulses(time, force_raw, impulse), cutoff_hz=cutoff_hz, order=order
-    )
+    signal = force_raw if step_mean is None else centred_step_means(step_mean)
+    filtered = lowpass(time, signal, cutoff_hz=cutoff_hz, order=order)
     window = analysis_window(support_x, spans)
     return contact_statistics(
         position,

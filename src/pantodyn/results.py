@@ -17,7 +17,9 @@ mass (coordinate)          mass               1      pantograph mass index, 0 = 
 position                   time               m      pantograph position along the line
 contact_force              time               N      contact force, unfiltered
 contact_force_filtered     time               N      contact force, low-pass (analysis.cutoff_hz),
-                                                     impact impulses included
+                                                     of the centred step means
+contact_force_step_mean    time               N      mean force over the step ending here,
+                                                     impulses included
 contact_impulse            time               N s    impact impulses in the step ending here
 head_displacement          time               m      pantograph head displacement, z up
 in_contact                 time               1      1 in contact, 0 not (int8; bool in memory)
@@ -56,7 +58,12 @@ _VARIABLES: dict[str, tuple[tuple[str, ...], str, str]] = {
     "contact_force_filtered": (
         ("time",),
         "N",
-        "contact force with the impact impulses, zero-phase low-pass filtered",
+        "contact force (step means with the impact impulses), zero-phase low-pass filtered",
+    ),
+    "contact_force_step_mean": (
+        ("time",),
+        "N",
+        "mean contact force over the step ending at this sample, impact impulses included",
     ),
     "contact_impulse": (
         ("time",),
@@ -114,8 +121,9 @@ class Result:
     contact_force : (nt,) array [N]
         Contact force, unfiltered.
     contact_force_filtered : (nt,) array [N]
-        Contact force plus the impact impulses (``contact_impulse / dt``), low-pass filtered
-        over the whole record (``analysis.cutoff_hz``).
+        The centred step means (``contact_force_step_mean``, see
+        :func:`pantodyn.analysis.centred_step_means`) low-pass filtered over the whole record
+        (``analysis.cutoff_hz``).
     head_displacement : (nt,) array [m]
         Pantograph head vertical displacement, z up.
     in_contact : (nt,) bool array
@@ -141,6 +149,9 @@ class Result:
     contact_impulse : (nt,) array [N s], optional
         Impulse of the inelastic impacts that regain contact in the step ending at each sample
         (displacement compatibility; zero for penalty contact).  None: zeros.
+    contact_force_step_mean : (nt,) array [N], optional
+        Mean contact force over the step ending at each sample, the impulses included (the
+        first: the first sample's force).  None: ``contact_force``.
 
     The arrays are stored as read-only copies; the dataclass is frozen.
     """
@@ -161,6 +172,7 @@ class Result:
     message: str = ""
     counters: dict[str, int] = field(default_factory=dict)
     contact_impulse: np.ndarray | None = None
+    contact_force_step_mean: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         def put(name: str, value: Any) -> None:
@@ -173,11 +185,14 @@ class Result:
         put("time", time)
         if self.contact_impulse is None:
             put("contact_impulse", np.zeros(nt))
+        if self.contact_force_step_mean is None:
+            put("contact_force_step_mean", self.contact_force)
         for name in (
             "position",
             "contact_force",
             "contact_force_filtered",
             "contact_impulse",
+            "contact_force_step_mean",
             "head_displacement",
         ):
             arr = _frozen_array(getattr(self, name), float)
@@ -294,7 +309,8 @@ def load_result(path: str | Path) -> Result:
     ) as ds:
         ds = ds.load()
     attrs = ds.attrs
-    # files written before contact_impulse existed have none (their filter had no impulses)
+    # files written before contact_impulse and contact_force_step_mean existed have neither
+    # (their filtered force is of the sampled force)
     arrays = {name: ds[name].values for name in _VARIABLES if name in ds}
     for name in _BOOL_VARIABLES:
         arrays[name] = arrays[name].astype(bool)

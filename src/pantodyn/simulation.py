@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .analysis import analysis_window, lowpass, statistics_from_record, with_impulses
+from .analysis import analysis_window, centred_step_means, lowpass, statistics_from_record
 from .config import ConfigError, ModelConfig, load_config
 from .constants import KMH
 from .contact import CompatibilityContact, PenaltyContact
@@ -166,6 +166,7 @@ def simulate(
     rec_c = np.zeros(n_rec, dtype=bool)
     rec_u = np.zeros((n_rec, n_sup))
     rec_j = np.zeros(n_rec)  # impulse total so far [N s]
+    rec_i = np.zeros(n_rec)  # force integral so far [N s]
     support_uplift = matvec(engine.structure.support_rows)
     count = [0]
 
@@ -179,12 +180,15 @@ def simulate(
         rec_c[k] = state.in_contact
         rec_u[k] = support_uplift(state.s)
         rec_j[k] = engine.impulse_total
+        rec_i[k] = engine.force_integral
         count[0] = k + 1
 
     t0 = time.perf_counter()
     if hasattr(engine, "run_recorded"):
         # the compiled loop records the same arrays itself
-        rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, k = engine.run_recorded(n_rec, progress=progress)
+        rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, k = engine.run_recorded(
+            n_rec, progress=progress
+        )
     else:
         engine.run(observer=observer, progress=progress)
         k = count[0]
@@ -194,13 +198,17 @@ def simulate(
         # (filtered as a uniform series) stops at the last full step, less than dt earlier
         k -= 1
     rec_t, rec_f, rec_y, rec_c, rec_u = rec_t[:k], rec_f[:k], rec_y[:k], rec_c[:k], rec_u[:k]
-    # the impulse of the impacts in the step ending at each sample
+    # the impulse of the impacts in the step ending at each sample, and the step's mean force
+    # with them (the momentum the wire received in the step over dt; the first sample: F_0)
     rec_p = np.diff(rec_j[:k], prepend=0.0)
+    rec_m = (np.diff(rec_i[:k], prepend=0.0) + rec_p) / sim.time_step
+    if k:
+        rec_m[0] = rec_f[0]
     position = x_start + v * rec_t
 
     t0 = time.perf_counter()
     an = cfg.analysis
-    filtered = lowpass(rec_t, with_impulses(rec_t, rec_f, rec_p), an.cutoff_hz, an.filter_order)
+    filtered = lowpass(rec_t, centred_step_means(rec_m), an.cutoff_hz, an.filter_order)
     stats = statistics_from_record(
         rec_t,
         position,
@@ -212,7 +220,7 @@ def simulate(
         cutoff_hz=an.cutoff_hz,
         order=an.filter_order,
         loss_threshold=an.loss_threshold,
-        impulse=rec_p,
+        step_mean=rec_m,
     )
     timings["post_s"] = time.perf_counter() - t0
     settings = {
@@ -248,6 +256,7 @@ def simulate(
         contact_force=rec_f,
         contact_force_filtered=filtered,
         contact_impulse=rec_p,
+        contact_force_step_mean=rec_m,
         head_displacement=rec_y[:, 0],
         in_contact=rec_c,
         pantograph_displacement=rec_y,

@@ -6,10 +6,10 @@ import pytest
 from pantodyn.analysis import (
     STATISTICS_KEYS,
     analysis_window,
+    centred_step_means,
     contact_statistics,
     lowpass,
     statistics_from_record,
-    with_impulses,
 )
 
 DT = 2.5e-4  # [s]
@@ -251,16 +251,22 @@ def test_statistics_from_record_filters_whole_record_then_windows():
     assert stats["min"] == pytest.approx(90.0, abs=0.2)
 
 
-def test_with_impulses_adds_each_impulse_once():
+def test_centred_step_means_keep_every_steps_momentum():
     dt = 2.5e-4
-    time = np.arange(400) * dt
-    force = np.full(400, 100.0)
-    impulse = np.zeros(400)
-    impulse[[10, 200]] = (0.05, 0.02)
-    total = with_impulses(time, force, impulse)
-    # the integral over the samples gains exactly the impulses; nothing else changes
-    assert np.sum(total - force) * dt == pytest.approx(0.07, rel=1e-12)
-    assert np.count_nonzero(total - force) == 2
-    np.testing.assert_array_equal(with_impulses(time, force, None), force)
-    with pytest.raises(ValueError, match="impulse must have shape"):
-        with_impulses(time, force, impulse[:-1])
+    rng = np.random.default_rng(3)
+    step_mean = 100.0 + rng.normal(0.0, 20.0, 400)  # step n: the step ending at sample n
+    step_mean[[10, 200]] += (0.05 / dt, 0.02 / dt)  # two impacts' impulses [N s] / dt
+    out = centred_step_means(step_mean)
+    # each interior sample is the mean of the two steps around it ...
+    np.testing.assert_allclose(out[1:-1], 0.5 * (step_mean[1:-1] + step_mean[2:]), rtol=1e-15)
+    assert (out[0], out[-1]) == (step_mean[0], step_mean[-1])
+    # ... so the samples' sum keeps the steps' momentum up to half a step at each end
+    assert np.sum(out[1:]) == pytest.approx(
+        np.sum(step_mean[1:]) - 0.5 * step_mean[1] + 0.5 * step_mean[-1], rel=1e-13
+    )
+    # a smooth force is reproduced to second order: the step means of sin are centred back
+    t = np.arange(400) * dt
+    w = 2 * np.pi * 20.0
+    means = np.concatenate([[0.0], (np.cos(w * t[:-1]) - np.cos(w * t[1:])) / (w * dt)])
+    err = np.max(np.abs(centred_step_means(means)[1:-1] - np.sin(w * t[1:-1])))
+    assert err < (w * dt) ** 2  # second order: the leading term is (w dt)^2 / 6 sin

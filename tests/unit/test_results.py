@@ -13,7 +13,6 @@ from pantodyn.analysis import (
     analysis_window,
     contact_statistics,
     lowpass,
-    with_impulses,
 )
 from pantodyn.results import Result, load_result
 
@@ -23,6 +22,7 @@ ARRAYS = (
     "contact_force",
     "contact_force_filtered",
     "contact_impulse",
+    "contact_force_step_mean",
     "head_displacement",
     "in_contact",
     "pantograph_displacement",
@@ -44,9 +44,8 @@ def synthetic_result(dt: float = 1e-3) -> Result:
     in_contact = raw > 0.0
     impulse = np.zeros_like(raw)
     impulse[np.argmax(position >= 300.5)] = 0.05  # the regain's impact [N s]
-    filtered = lowpass(
-        time, with_impulses(time, raw, impulse), cfg.analysis.cutoff_hz, cfg.analysis.filter_order
-    )
+    step_mean = raw + impulse / dt
+    filtered = lowpass(time, step_mean, cfg.analysis.cutoff_hz, cfg.analysis.filter_order)
     head = 0.04 * np.sin(2 * np.pi * position / span) ** 2
     n_masses = len(cfg.pantograph.masses)
     pantograph = np.column_stack([head * 0.5**k for k in range(n_masses)])
@@ -61,6 +60,7 @@ def synthetic_result(dt: float = 1e-3) -> Result:
         contact_force=raw,
         contact_force_filtered=filtered,
         contact_impulse=impulse,
+        contact_force_step_mean=step_mean,
         head_displacement=head,
         in_contact=in_contact,
         pantograph_displacement=pantograph,
@@ -199,10 +199,11 @@ def test_failed_first_write_leaves_nothing(result, tmp_path, monkeypatch):
 
 
 def test_file_without_impulses_loads_with_zeros(result, tmp_path):
-    """Files written before contact_impulse existed still load (their filter had none)."""
-    ds = result.to_dataset().drop_vars("contact_impulse")
+    """Files written before contact_impulse and contact_force_step_mean existed still load."""
+    ds = result.to_dataset().drop_vars(["contact_impulse", "contact_force_step_mean"])
     path = tmp_path / "old.nc"
     ds.to_netcdf(path, engine="netcdf4")
     back = load_result(path)
     assert not np.any(back.contact_impulse)
+    np.testing.assert_array_equal(back.contact_force_step_mean, back.contact_force)
     np.testing.assert_array_equal(back.contact_force_filtered, result.contact_force_filtered)

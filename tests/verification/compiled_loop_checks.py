@@ -14,6 +14,7 @@ RECORDS = (
     "time",
     "contact_force",
     "contact_impulse",
+    "contact_force_step_mean",
     "pantograph_displacement",
     "support_uplift",
 )

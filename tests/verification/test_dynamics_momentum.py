@@ -1,4 +1,4 @@
-r"""Momentum balance of the pantograph over the analysis section, and the impact impulses.
+r"""Momentum balance of the pantograph over the analysis section: the record that is filtered.
 
 Summing the pantograph's equations of motion (masses m_i, the body spring k_b and damper c_b
 on the lowest mass, the uplift F_0; the springs and dampers between the masses cancel) and
@@ -11,17 +11,20 @@ integrating over the section's time T:
 with P_k the impulses of the inelastic impacts that regain contact (displacement
 compatibility; z_b(0) is the static position, where the body spring's preload is part of
 F_0's balance). The mean contact force over the section is therefore fixed by F_0 and the
-pantograph's state at the section's ends, whatever the wire does, **provided the impulses
-are counted**: on a FE mesh an impact meets the wire's nodal mass at the contact point and
-delivers a finite impulse proportional to the element length (it vanishes in the continuum,
-where the same momentum goes through a finite force). A record without them loses that
-momentum, so its mean falls with the element length; with them (``contact_impulse``, added as
-``P / dt`` before the filter) the mean is independent of the mesh.
+pantograph's state at the section's ends, whatever the wire does, **provided the record counts
+all the momentum**:
 
-The record samples the force at step ends while losses and regains fall inside steps, so the
-balance closes only to first order in dt (each event misses part of a step's force): the
-gap halves with the step and extrapolates to zero. Velocities at the section ends are central
-differences of the recorded displacements (second order).
+- the impulses: on a FE mesh an impact meets the wire's nodal mass at the contact point and
+  delivers a finite impulse roughly proportional to the element length (in the continuum the
+  same momentum goes through a finite force). Without them the mean falls with h;
+- what happens inside a step: losses and regains fall inside steps, which the solver cuts into
+  pieces; a force sampled at step ends misses part of those steps (a first-order error in dt).
+
+The solver records each step's momentum (the trapezoidal rule over its pieces plus the
+impulses) as ``contact_force_step_mean``, and that is what is filtered. Then the balance gap
+falls faster than first order in dt (what remains is the integrator's own momentum error,
+Newmark gamma = 0.55 weighting the jumps at events and node crossings, and the central
+differences used here for the end velocities), and well below the sampled record's gap.
 
 Runs: the en50318-2002 preset cut to 3 spans (section: the middle one), 300 km/h, where the
 head loses and regains contact ~30 times.
@@ -35,15 +38,18 @@ import pytest
 import pantodyn
 from pantodyn.analysis import statistics_from_record
 from pantodyn.simulation import simulate
-from tolerances import MESH_MEAN_SHARE, MOMENTUM_EXTRAPOLATION_RTOL
+from tolerances import MESH_MEAN_SHARE, MOMENTUM_HALVING_RATIO, MOMENTUM_STEP_MEAN_SHARE
 
 BASE = ["line.spans=3", "analysis.spans=[2]", "simulation.speed_kmh=300"]
+
+
+DTS = (2.5e-4, 1.25e-4, 6.25e-5)
 
 
 @pytest.fixture(scope="module")
 def runs():
     out = {}
-    for dt, h in ((1.25e-4, 0.5), (6.25e-5, 0.5), (6.25e-5, 0.25)):
+    for dt, h in [(dt, 0.5) for dt in DTS] + [(6.25e-5, 0.25)]:
         cfg = pantodyn.load_config(
             "en50318-2002", BASE + [f"simulation.time_step={dt}", f"mesh.element_length={h}"]
         )
@@ -56,8 +62,10 @@ def _section(r):
     return i0, i1
 
 
-def balance_gap(r, with_impulses=True):
-    """(mean force over the section) - (F_0 - boundary terms / T) [N]."""
+def balance_gap(r, record="step means"):
+    """(mean force over the section) - (F_0 - boundary terms / T) [N], the momentum taken
+    from the step means, or from the sampled force (trapezoidal rule) with or without the
+    impulses."""
     p = r.config.pantograph
     t, z = r.time, r.pantograph_displacement
     i0, i1 = _section(r)
@@ -73,9 +81,12 @@ def balance_gap(r, with_impulses=True):
         + p.damping[-1] * (zb[i1] - zb[i0])
         + p.stiffness[-1] * np.trapezoid(zb[i0 : i1 + 1] - zb[0], t[i0 : i1 + 1])
     )
-    momentum = np.trapezoid(r.contact_force[i0 : i1 + 1], t[i0 : i1 + 1])
-    if with_impulses:
-        momentum += r.contact_impulse[i0 + 1 : i1 + 1].sum()
+    if record == "step means":
+        momentum = r.contact_force_step_mean[i0 + 1 : i1 + 1].sum() * (t[1] - t[0])
+    else:
+        momentum = np.trapezoid(r.contact_force[i0 : i1 + 1], t[i0 : i1 + 1])
+        if record == "samples + impulses":
+            momentum += r.contact_impulse[i0 + 1 : i1 + 1].sum()
     return momentum / T - (p.static_uplift_force - terms / T)
 
 
@@ -86,13 +97,21 @@ def test_runs_have_impacts(runs):
         assert np.all(r.contact_impulse >= 0.0)  # an impact pushes the wire up, never pulls
 
 
-def test_balance_closes_to_first_order_in_dt(runs):
-    g1 = balance_gap(runs[1.25e-4, 0.5])
-    g2 = balance_gap(runs[6.25e-5, 0.5])
-    # first order with a zero limit: Richardson's extrapolation 2 g2 - g1 vanishes
-    assert abs(2 * g2 - g1) <= MOMENTUM_EXTRAPOLATION_RTOL * abs(g2), (g1, g2)
-    # without the impulses the balance misses their momentum, several times the gap
-    assert abs(balance_gap(runs[6.25e-5, 0.5], with_impulses=False)) > 3 * abs(g2)
+def test_balance_gap_vanishes_with_dt(runs):
+    g = [balance_gap(runs[dt, 0.5]) for dt in DTS]
+    # at least first order at each halving (a non-zero limit would give ratios towards 1)
+    for a, b in zip(g[:-1], g[1:], strict=True):
+        assert abs(b) <= MOMENTUM_HALVING_RATIO * abs(a), g
+
+
+def test_step_means_close_the_balance_better_than_samples(runs):
+    for dt in DTS:
+        r = runs[dt, 0.5]
+        g = abs(balance_gap(r))
+        sampled = abs(balance_gap(r, "samples + impulses"))
+        assert g <= MOMENTUM_STEP_MEAN_SHARE * sampled, (dt, g, sampled)
+        # without the impulses the balance misses their momentum, several times the gap
+        assert abs(balance_gap(r, "samples")) > 3 * g
 
 
 def test_mean_force_does_not_depend_on_the_mesh(runs):

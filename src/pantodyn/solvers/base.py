@@ -90,6 +90,9 @@ class Solver:
         }
         self.max_constraint_error = 0.0
         self.impulse_total = 0.0  # [N*s] sum of the impact impulses at contact regains
+        #: [N*s] integral of the contact force, by the trapezoidal rule over every piece a step
+        #: is cut into (events, node crossings): the momentum the wire received, impulses apart
+        self.force_integral = 0.0
         self._compat = isinstance(contact, CompatibilityContact)
         # the dropper rows, read in the time loop whenever droppers are slack: (columns,
         # values) per dropper, two entries for the FE structure, dense for a modal one
@@ -242,7 +245,7 @@ class Solver:
         """
         t_end = state.t + h
         if not self._compat:
-            return self._step(state, h, state.in_contact)
+            return self._piece(state, self._step(state, h, state.in_contact))
         for tb, element, at_node in self.pieces(state.t, t_end):
             state = self._advance_to(state, tb, element)
             if at_node:
@@ -270,7 +273,7 @@ class Solver:
             if state.in_contact and new.force < 0.0:
                 theta = state.force / (state.force - new.force) if state.force > 0 else 0.0
                 if theta * rest > tiny:
-                    state = self._step(state, theta * rest, True, element)
+                    state = self._piece(state, self._step(state, theta * rest, True, element))
                 state = self.release(state, element)
                 continue
             if not state.in_contact:
@@ -279,12 +282,17 @@ class Solver:
                     g0 = self.gap(state, element)
                     theta = g0 / (g0 - g1) if g0 < 0 else 0.0
                     if theta * rest > tiny:
-                        state = self._step(state, theta * rest, False, element)
+                        state = self._piece(state, self._step(state, theta * rest, False, element))
                     state = self.impact(state, element)
                     continue
-            return new
+            return self._piece(state, new)
         self.counters["chatter_steps"] += 1
-        return self._step(state, t_end - state.t, state.in_contact, element)
+        return self._piece(state, self._step(state, t_end - state.t, state.in_contact, element))
+
+    def _piece(self, a: State, b: State) -> State:
+        """Accept the piece from a to b: add its share of the force integral; return b."""
+        self.force_integral += 0.5 * (b.t - a.t) * (a.force + b.force)
+        return b
 
     def run(self, observer=None, progress=None):
         """Integrate from start_x to end_x; ``observer(state)`` is called at every step end."""

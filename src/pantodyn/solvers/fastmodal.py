@@ -68,8 +68,9 @@ COUNTER_NAMES = (
     "node_crossings",
 )
 _STEPS, _LOSSES, _REGAINS, _ITER, _MAXSLACK, _UNSETTLED, _CHATTER, _NODES = range(8)
-#: floats: max constraint error [m], max constraint drift [m], impulse total [N s]
-_ERR, _DRIFT, _IMPULSE = range(3)
+#: floats: max constraint error [m], max constraint drift [m], impulse total [N s], force
+#: integral [N s] (Solver.force_integral)
+_ERR, _DRIFT, _IMPULSE, _FINT = range(4)
 #: error codes (err[0]); err[1] the time, err[2] the head's displacement
 OK, BLOWUP_SOLVE, BLOWUP_STATE, RUNAWAY = 0, 1, 2, 3
 
@@ -774,7 +775,7 @@ def _advance_to(st, t_end, element, M, W, par, ipar):
             f0 = st[1]
             theta = f0 / (f0 - new[1]) if f0 > 0 else 0.0
             if theta * rest > tiny:
-                st = _step(st, theta * rest, True, element, M, W, par, ipar)
+                st = _piece(st, _step(st, theta * rest, True, element, M, W, par, ipar), W)
                 if err[0] != OK:
                     return st
             st = _release(st, element, M, W, par)
@@ -785,14 +786,21 @@ def _advance_to(st, t_end, element, M, W, par, ipar):
                 g0 = _gap(st, element, M, W, par)
                 theta = g0 / (g0 - g1) if g0 < 0 else 0.0
                 if theta * rest > tiny:
-                    st = _step(st, theta * rest, False, element, M, W, par, ipar)
+                    st = _piece(st, _step(st, theta * rest, False, element, M, W, par, ipar), W)
                     if err[0] != OK:
                         return st
                 st = _impact(st, element, M, W, par)
                 continue
-        return new
+        return _piece(st, new, W)
     W[0][_CHATTER] += 1
-    return _step(st, t_end - st[0], st[2], element, M, W, par, ipar)
+    return _piece(st, _step(st, t_end - st[0], st[2], element, M, W, par, ipar), W)
+
+
+@numba.njit(cache=True)
+def _piece(a, b, W):
+    """Accept the piece from a to b: its share of the force integral (Solver._piece)."""
+    W[1][_FINT] += 0.5 * (b[0] - a[0]) * (a[1] + b[1])
+    return b
 
 
 @numba.njit(cache=True)
@@ -840,9 +848,12 @@ def _advance(st, h, M, W, par, ipar):
 
 
 @numba.njit(cache=True)
-def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j):
+def run_chunk(
+    st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i
+):
     """Steps k0..k1-1 (1-based, as Solver.run) with the run's checks; step k recorded at k
-    (rec_j: the impulse total [N s] so far, as ``Solver.impulse_total``).
+    (rec_j, rec_i: the impulse total and the force integral [N s] so far, as
+    ``Solver.impulse_total`` and ``Solver.force_integral``).
 
     Returns the state and the number of the last step taken (k0 - 1: none); a run that has
     reached its end returns ``n_steps + 1``; an error leaves its code in W[5].
@@ -873,6 +884,7 @@ def run_chunk(st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, 
         rec_c[k] = st[2]
         rec_u[k] = _rows_times(M[_SUPPORT_ROWS], M[_SP], M[_SJ], M[_SV], st[3])
         rec_j[k] = fst[_IMPULSE]
+        rec_i[k] = fst[_FINT]
     return st, k1 - 1
 
 
@@ -957,6 +969,7 @@ class FastNewmarkSolver(NewmarkSolver):
                 "M, C, K and Lagrange contact"
             )
         self.impulse_total = 0.0
+        self.force_integral = 0.0
 
     def _model(self):
         """The constant arrays the kernels read (see the tuple's unpacking in them)."""
@@ -1014,7 +1027,7 @@ class FastNewmarkSolver(NewmarkSolver):
     def _work(self, m: int, n_d: int):
         return (
             np.zeros(len(COUNTER_NAMES), dtype=np.int64),  # counters
-            np.zeros(3),  # max error, max drift, impulse
+            np.zeros(4),  # max error, max drift, impulse, force integral
             np.zeros(3),  # wire cache key (x, element, valid)
             np.zeros(3),  # zs, zs1, zs2
             np.zeros((3, m)),  # n, n1, n2
@@ -1042,8 +1055,8 @@ class FastNewmarkSolver(NewmarkSolver):
         Returns
         -------
         t (n_rec,) [s], force (n_rec,) [N], y (n_rec, n_p) [m], in_contact (n_rec,) bool,
-        support uplift (n_rec, n_supports) [m], impulse total so far (n_rec,) [N s], and the
-        number of recorded states.
+        support uplift (n_rec, n_supports) [m], impulse total and force integral so far
+        (n_rec,) [N s] each, and the number of recorded states.
         """
         state = self.initial_state()
         n_steps = int(np.ceil(self.t_end / self.dt - 1e-9))
@@ -1057,7 +1070,7 @@ class FastNewmarkSolver(NewmarkSolver):
         rec_y = np.zeros((n_rec, self.pan.n))
         rec_c = np.zeros(n_rec, dtype=bool)
         rec_u = np.zeros((n_rec, self.structure.support_rows.shape[0]))
-        rec_j = np.zeros(n_rec)
+        rec_j, rec_i = np.zeros(n_rec), np.zeros(n_rec)
         rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
         rec_u[0] = self.structure.support_rows @ state.s
         st = (
@@ -1073,7 +1086,7 @@ class FastNewmarkSolver(NewmarkSolver):
         while k <= n_steps:
             k1 = min(k + self.chunk, n_steps + 1)
             st, last = run_chunk(
-                st, k, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j
+                st, k, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i
             )
             self._collect(W)
             self._raise(W)
@@ -1084,7 +1097,7 @@ class FastNewmarkSolver(NewmarkSolver):
                 progress(last, n_steps)
         self.final_state = self._state(st)
         count = min(self.counters["steps"] + 1, n_rec)
-        return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, count
+        return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, count
 
     @staticmethod
     def _state(st) -> State:
@@ -1109,6 +1122,7 @@ class FastNewmarkSolver(NewmarkSolver):
         self.max_constraint_error = float(fst[_ERR])
         self.max_constraint_drift = float(fst[_DRIFT])
         self.impulse_total = float(fst[_IMPULSE])
+        self.force_integral = float(fst[_FINT])
 
     def _raise(self, W) -> None:
         code, t, y0 = W[5]
