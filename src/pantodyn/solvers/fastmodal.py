@@ -1,5 +1,5 @@
-r"""The Newmark time loop compiled with numba (the fast path of ``modal-newmark`` and
-``direct-newmark``).
+r"""The Newmark (and HHT-alpha) time loop compiled with numba (the fast path of
+``modal-newmark`` and ``direct-newmark``).
 
 For compatibility contact by a Lagrange multiplier and Newmark's scheme, the Python loop of
 :class:`~.newmark.NewmarkSolver` (with :class:`~.base.Solver`'s ``run`` / ``advance`` /
@@ -35,6 +35,13 @@ with A^-1 n combined from cached unit-vector solutions on the FE structure
 
 The factorisation of the regular step (h == dt, as ``_step_length`` decides) is made once;
 the pieces that node crossings and events cut factorise afresh (``NewmarkSolver._base``).
+
+HHT-alpha (``integrator = "hht-alpha"``) is the same loop with the Python solver's changes to
+a step (:func:`_step_contact`, :func:`_step_free`): beta and gamma from alpha, the matrix
+K + a1 C + a0/(1+alpha) M, alpha/(1+alpha) r_n of the step's start state on the right
+(:func:`_hht_forces`) and, in contact, the constraint imposed at t_{n+1+alpha}. The
+consistent accelerations and the events are Newmark's; with Newmark's integrator the HHT
+branches are not taken, so its operations are exactly those of before.
 
 A state is a tuple ``(t, force, in_contact, s, sd, sdd, y, yd, ydd, slack)`` of fresh arrays,
 as the Python ``State``. Counters, the largest constraint error and drift and the impulse sum
@@ -106,8 +113,11 @@ OK, BLOWUP_SOLVE, BLOWUP_STATE, RUNAWAY = 0, 1, 2, 3
 #: FE: unit-vector solutions kept per factorisation (an element's four DOFs and the next's)
 _UNIT_SLOTS = 8
 
-# params (float64): v, dt, x_start, t_end, beta, gamma, head share
-_V, _DT, _X0, _TEND, _BETA, _GAMMA, _SHARE = range(7)
+# params (float64): v, dt, x_start, t_end, beta, gamma, head share, and HHT-alpha's weights
+# 1/(1+alpha) (the inertia's) and alpha/(1+alpha) (r_n's): 1 and 0 for Newmark
+_V, _DT, _X0, _TEND, _BETA, _GAMMA, _SHARE, _KAP, _WGT = range(9)
+# int params: max dropper iterations, max events per step, HHT-alpha (1) or Newmark (0)
+_MAXITER, _MAXEVENTS, _HHT = range(3)
 
 
 # -- small pieces ---------------------------------------------------------------------------
@@ -558,47 +568,116 @@ def _acc_free(st, M):
 
 
 @numba.njit(cache=True)
+def _hht_forces(st, n0, M, par):
+    """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
+    K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
+    caller folds into its C product), r_p = C_p y' + K_p y - f_p + (1 - c) F e_0; n0 the
+    contact wire's reader at the state (read only when F != 0)."""
+    _, force, _, s, _, _, y, yd, _, slack = st
+    B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
+    m = s.shape[0]
+    r_s = _mv_K(M, s)
+    for i in np.flatnonzero(slack):
+        c = kslack[i] * (_dot(B[i], s) + e0[i])
+        Bi = B[i]
+        for j in range(m):
+            r_s[j] += c * Bi[j]
+    if force != 0.0:
+        for j in range(m):
+            r_s[j] -= force * n0[j]
+    r_p = _small_mv(M[_PC], yd) + _small_mv(M[_PK], y) - M[_PF]
+    r_p[0] += par[_SHARE] * force
+    return r_s, r_p
+
+
+@numba.njit(cache=True)
 def _step_contact(st, h, element, M, W, par, ipar):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
-    slack-dropper active set (Woodbury), the projection."""
+    slack-dropper active set (Woodbury), the projection.
+
+    HHT-alpha (``ipar[_HHT]``): the step's matrix K + a1 C + a0/(1+alpha) M, the inertia
+    divided by 1 + alpha, alpha/(1+alpha) r_n added to the load (:func:`_hht_forces`, at
+    ``st`` with its contact force and slack set), and the constraint imposed at
+    t_{n+1+alpha}: its time-dependent terms weighted like the forces, those of the start
+    read on this piece's element (NewmarkSolver._step_lagrange's docstring)."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
     fac_M, pm, pc, pf = M[_FAC_M], M[_PM], M[_PC], M[_PF]
     gp, B, e0, kslack = M[_GP], M[_B], M[_E0], M[_KSLACK]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     v, dt = par[_V], par[_DT]
+    hht = ipar[_HHT] != 0
+    kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
+    m = s.shape[0]
+    if hht:
+        # the wire at the start (before the end's reading: FE's _local_solve reads the
+        # last reading's free DOFs)
+        _wire_at(par[_X0] + v * t, element, M, W)
+        n0, n10, n20 = w[0].copy(), w[1].copy(), w[2].copy()
+        zs2_0 = wval[2]
+    else:
+        n0 = n10 = n20 = w[0]
+        zs2_0 = 0.0
     _wire_at(par[_X0] + v * t1, element, M, W)
     n, n1, n2 = w[0], w[1], w[2]
     zs, zs1, zs2 = wval[0], wval[1], wval[2]
-    fac, inv_p = _regular_or(h, dt, M, a0, a1)
-    m = s.shape[0]
+    fac, inv_p = _regular_or(h, dt, M, a0 * kap if hht else a0, a1)
     # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC; the constraint c.Q = d1; x1 along Gc
     hM_s, hC_s = np.empty(m), np.empty(m)
     c_s, vn1 = np.empty(m), np.empty(m)
     m2v, mvv = -2.0 * v, -v * v
-    for i in range(m):
-        hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-        hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-        vn1[i] = m2v * n1[i]
-        c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
-    MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
-    rhs_s = np.empty(m)
-    for i in range(m):
-        rhs_s[i] = MhM[i] + ChC[i]
+    if hht:
+        # (ka_{n+1} - w ka_n).Q'': ka's wire part -n weighted; kv, kp at t_{n+1} (the
+        # start's are known: g_n below)
+        na = np.empty(m)
+        for i in range(m):
+            na[i] = n[i] - wgt * n0[i]
+        for i in range(m):
+            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+            vn1[i] = m2v * n1[i]
+            c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
+        # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
+        # into the C product
+        r_s, r_p = _hht_forces(st, n0, M, par)
+        vC = np.empty(m)
+        for i in range(m):
+            vC[i] = hC_s[i] + wgt * sd[i]
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, vC)
+        rhs_s = np.empty(m)
+        for i in range(m):
+            rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
+    else:
+        na = n
+        for i in range(m):
+            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+            vn1[i] = m2v * n1[i]
+            c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+        rhs_s = np.empty(m)
+        for i in range(m):
+            rhs_s[i] = MhM[i] + ChC[i]
     x1_s = _local_solve(fac, 0, n, W) if h == dt else banded_solve(fac, n)
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
-    rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
-    c_p0 = a0
-    d1 = v * v * zs2 + (hM_p[0] - _dot(n, hM_s)) + _dot(vn1, hC_s)
+    if hht:
+        rhs_p = pf + kap * (pm * hM_p) + _small_mv(pc, hC_p) + wgt * r_p
+        c_p0 = a0 * kap
+        g_n = m2v * _dot(n10, sd) + mvv * _dot(n20, s) + mvv * zs2_0
+        d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _dot(na, hM_s)) + _dot(vn1, hC_s)
+    else:
+        rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+        c_p0 = a0
+        d1 = v * v * zs2 + (hM_p[0] - _dot(n, hM_s)) + _dot(vn1, hC_s)
     x1_p = _small_mv(inv_p, gp)
     x0_p = _small_mv(inv_p, rhs_p)
     cx1 = _dot(c_s, x1_s) + c_p0 * x1_p[0]
     settled = False
     lam = 0.0
     Q_s = x1_s
-    for _ in range(ipar[0]):
+    for _ in range(ipar[_MAXITER]):
         cnt[_ITER] += 1
         rhs = rhs_s.copy()
         _slack_preload(rhs, slack, kslack, e0, B)
@@ -651,28 +730,42 @@ def _step_free(st, h, M, W, par, ipar):
     e0, kslack = M[_E0], M[_KSLACK]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     dt, gamma = par[_DT], par[_GAMMA]
+    hht = ipar[_HHT] != 0
+    kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
-    fac, inv_p = _regular_or(h, dt, M, a0, a1)
+    fac, inv_p = _regular_or(h, dt, M, a0 * kap if hht else a0, a1)
     m = s.shape[0]
     hM_s, hC_s = np.empty(m), np.empty(m)
     for i in range(m):
         hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
         hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-    MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
-    base = np.empty(m)
-    for i in range(m):
-        base[i] = MhM[i] + ChC[i]
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
-    rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+    base = np.empty(m)
+    if hht:
+        # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
+        # state's contact force is 0: no wire term), the structure's C s'_n in the C product
+        r_s, r_p = _hht_forces(st, sd, M, par)
+        vC = np.empty(m)
+        for i in range(m):
+            vC[i] = hC_s[i] + wgt * sd[i]
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, vC)
+        for i in range(m):
+            base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
+        rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
+    else:
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+        for i in range(m):
+            base[i] = MhM[i] + ChC[i]
+        rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
     # the pantograph alone: its solution does not depend on the slack set
     Q_p = _small_mv(inv_p, rhs_p)
     Qdd_p = a0 * (Q_p - y) - a2 * yd - a3 * ydd
     Qd_p = yd + h * ((1.0 - gamma) * ydd + gamma * Qdd_p)
     settled = False
     Q_s = s
-    for _ in range(ipar[0]):
+    for _ in range(ipar[_MAXITER]):
         cnt[_ITER] += 1
         R = np.zeros(m)
         _slack_preload(R, slack, kslack, e0, B)
@@ -762,7 +855,7 @@ def _advance_to(st, t_end, element, M, W, par, ipar):
     err = W[5]
     dt = par[_DT]
     tiny = 1e-9 * dt
-    for _ in range(ipar[1]):
+    for _ in range(ipar[_MAXEVENTS]):
         rest = t_end - st[0]
         if rest <= tiny:
             return st
@@ -951,10 +1044,9 @@ class FastNewmarkSolver(NewmarkSolver):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        if self.hht or not supported(self.structure, self.law, self.lagrange):
+        if not supported(self.structure, self.law, self.lagrange):
             raise ValueError(
-                "the compiled loop needs Newmark's integrator, diagonal modal or banded FE "
-                "M, C, K and Lagrange contact"
+                "the compiled loop needs diagonal modal or banded FE M, C, K and Lagrange contact"
             )
         self.impulse_total = 0.0
 
@@ -963,6 +1055,8 @@ class FastNewmarkSolver(NewmarkSolver):
         st, pan = self.structure, self.pan
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
         a0, a1, *_ = self._coefficients(self.dt)
+        if self.hht:  # the step's matrix K + a1 C + a0/(1+alpha) M (NewmarkSolver._base)
+            a0 = a0 * self._kappa
         m = st.n
         fe = st.kind == "fe"
         if fe:
@@ -1050,9 +1144,21 @@ class FastNewmarkSolver(NewmarkSolver):
         M = self._model()
         W = self._work(self.structure.n, self._B.shape[0])
         par = np.array(
-            [self.v, self.dt, self.x_start, self.t_end, self.beta, self.gamma, self.law.head_share]
+            [
+                self.v,
+                self.dt,
+                self.x_start,
+                self.t_end,
+                self.beta,
+                self.gamma,
+                self.law.head_share,
+                self._kappa,
+                self._w,
+            ]
         )
-        ipar = np.array([self.max_dropper_iterations, self.max_events_per_step], dtype=np.int64)
+        ipar = np.array(
+            [self.max_dropper_iterations, self.max_events_per_step, int(self.hht)], dtype=np.int64
+        )
         rec_t, rec_f = np.zeros(n_rec), np.zeros(n_rec)
         rec_y = np.zeros((n_rec, self.pan.n))
         rec_c = np.zeros(n_rec, dtype=bool)
