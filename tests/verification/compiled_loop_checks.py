@@ -3,6 +3,8 @@ against the same run with the Python loop (``simulation.compiled = false``)."""
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,31 @@ RECORDS = (
     "pantograph_displacement",
     "support_uplift",
 )
+
+
+def hht(alpha):
+    """The overrides of HHT-alpha's integrator with this alpha."""
+    return ["simulation.integrator='hht-alpha'", f"simulation.hht_alpha={alpha!r}"]
+
+
+def sliced(result, stop):
+    """The records of a Result up to (not including) step ``stop``, for assert_records_agree."""
+    return types.SimpleNamespace(
+        in_contact=result.in_contact[:stop],
+        **{key: getattr(result, key)[:stop] for key in RECORDS},
+    )
+
+
+def max_record_difference(a, b):
+    """The largest difference of a's records from b's, each relative to b's scale (as in
+    assert_records_agree)."""
+    out = 0.0
+    for key in RECORDS:
+        scale = np.max(np.abs(getattr(b, key)))
+        if key == "contact_impulse":
+            scale = np.max(np.abs(b.contact_force)) * (b.time[1] - b.time[0])
+        out = max(out, np.max(np.abs(getattr(a, key) - getattr(b, key))) / scale)
+    return float(out)
 
 
 def run_pair(base, extra):

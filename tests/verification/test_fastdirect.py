@@ -6,7 +6,10 @@ The run of test_fastmodal.py on the full FE model: the EN 50318 line cut to two 
 and regains contact (30 times), droppers go slack (up to 4), steps are cut at nodes and
 events, so every branch of the loop runs; with strip friction in both directions as well.
 Every recorded array must equal the Python loop's (``simulation.compiled = false``) to
-round-off and every counter exactly.
+round-off and every counter exactly. The same with HHT-alpha's integrator at alpha = -0.3
+(near its most dissipative end, -1/3); at the preset's -0.05 the run has a piece of 4e-4 dt
+after an impact, whose round-off the case itself amplifies
+(test_hht_after_a_short_piece_agrees_to_the_case_sensitivity).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import scipy.sparse as sp
 import pantodyn
 from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
-from tolerances import EPS
+from tolerances import COMPILED_LOOP_RTOL, EPS
 
 from .compiled_loop_checks import (
     assert_agree_to_the_event_sensitivity,
@@ -27,7 +30,10 @@ from .compiled_loop_checks import (
     assert_exercises_events_and_slack_droppers,
     assert_records_agree,
     assert_statistics_agree,
+    hht,
+    max_record_difference,
     run_pair,
+    sliced,
 )
 
 pytest.importorskip("numba")
@@ -45,6 +51,8 @@ FRICTION = {
     "none": [],
     "opening": ["friction.mu=0.3", "friction.transfer_coefficient=0.12"],
 }
+#: the cases of the pairwise tests: Newmark without and with friction, and HHT-alpha
+CASES = {**FRICTION, "hht-alpha -0.3": hht(-0.3)}
 #: the closing direction: see test_closing_friction_agrees_to_the_event_sensitivity
 CLOSING = [
     "friction.mu=0.3",
@@ -57,9 +65,9 @@ def _pair(extra):
     return run_pair(BASE, extra)
 
 
-@pytest.fixture(scope="module", params=list(FRICTION))
+@pytest.fixture(scope="module", params=list(CASES))
 def pair(request):
-    return request.param, _pair(FRICTION[request.param])
+    return request.param, _pair(CASES[request.param])
 
 
 def test_the_compiled_loop_ran(pair):
@@ -110,6 +118,43 @@ def test_closing_friction_agrees_to_the_event_sensitivity():
     assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
 
 
+def test_hht_after_a_short_piece_agrees_to_the_case_sensitivity():
+    """HHT-alpha at alpha = -0.05: contact is regained at t = 447.99958 dt, which leaves a piece
+    of 4.2e-4 dt; its a0 = 1 / (beta h^2) is 5.8e6 times the regular step's, and Q'' = a0 Q - hM
+    (the Python loop's form) carries round-off times that factor into the next steps. Up to
+    that step the records agree to 4e-14 of their scale; from it on by 2.4e-9 (the force, at
+    that step) and 1.2e-8 (the displacements, later), with every counter and contact flag
+    equal. That is the case's own sensitivity, not a wrong term: the Python loop against itself
+    with alpha changed by 1e-14 (relative; it moves the records by ~1e-13 before the piece)
+    differs by 3.7e-9 and 1.9e-8 from the same step on. Asserted: the records to
+    COMPILED_LOOP_RTOL before the piece, every counter exactly, and the whole records within
+    the event sensitivity's 1e-7 (a wrong term gives >= 1e-6) and within ten times what the
+    perturbed Python run differs by."""
+    fast, slow = _pair(hht(-0.05))
+    assert fast.solver_settings["time_loop"] == "compiled"
+    assert_exercises_events_and_slack_droppers(slow)
+    assert fast.counters == slow.counters
+    # step 448: in free flight before, contact regained (an impulse) 4.2e-4 dt before its end
+    piece = 448
+    assert not slow.in_contact[piece - 1] and slow.in_contact[piece]
+    assert slow.contact_impulse[piece] > 0.0
+    assert_records_agree("hht-alpha -0.05", sliced(fast, piece), sliced(slow, piece))
+    assert_records_agree("hht-alpha -0.05", fast, slow, rtol=1e-7)
+    cfg = pantodyn.load_config(
+        "en50318-2002",
+        BASE + hht(-0.05 * (1.0 + 1e-14)) + ["simulation.compiled=false"],
+    )
+    perturbed = simulate(cfg)
+    assert perturbed.counters == slow.counters
+    sensitivity = max_record_difference(perturbed, slow)
+    assert COMPILED_LOOP_RTOL < sensitivity
+    assert max_record_difference(fast, slow) <= 10.0 * sensitivity
+    a, b = fast.solver_settings, slow.solver_settings
+    assert a["max_constraint_error_m"] < 1e-12 and b["max_constraint_error_m"] < 1e-12
+    # the largest drift comes after the piece (2.4e-9 apart, measured)
+    assert a["max_constraint_drift_m"] == pytest.approx(b["max_constraint_drift_m"], rel=1e-7)
+
+
 def test_a_runaway_reports_the_same_error():
     out = []
     for compiled in (True, False):
@@ -149,7 +194,6 @@ def test_a_non_finite_state_reports_the_same_error(monkeypatch):
         ["simulation.compiled=false"],
         ["contact.formulation='elimination'"],
         ["contact.law='penalty'"],
-        ["simulation.integrator='hht-alpha'"],
     ],
 )
 def test_unsupported_cases_fall_back_to_the_python_loop(extra):

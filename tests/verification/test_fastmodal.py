@@ -5,7 +5,9 @@ the preset's pantograph and damping: it loses and regains contact (16 times), dr
 slack (up to 4), and steps are cut at nodes and events, so every branch of the loop runs. The
 same run with strip friction, in both directions, exercises the head's share of the force in
 the multiplier, the impact and the projection. Every recorded array must equal the Python
-loop's (``simulation.compiled = false``) to round-off and every counter exactly.
+loop's (``simulation.compiled = false``) to round-off and every counter exactly. The same with
+HHT-alpha's integrator at the preset's alpha = -0.05 (without and with opening friction) and
+at -0.3 (near its most dissipative end, -1/3).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from .compiled_loop_checks import (
     assert_exercises_events_and_slack_droppers,
     assert_records_agree,
     assert_statistics_agree,
+    hht,
     run_pair,
 )
 
@@ -53,14 +56,22 @@ FRICTION = {
     ],
 }
 
+#: the cases of the pairwise tests: Newmark without and with friction, and HHT-alpha
+CASES = {
+    **FRICTION,
+    "hht-alpha -0.05": hht(-0.05),
+    "hht-alpha -0.3": hht(-0.3),
+    "hht-alpha -0.05 opening": hht(-0.05) + FRICTION["opening"],
+}
+
 
 def _pair(extra):
     return run_pair(BASE, extra)
 
 
-@pytest.fixture(scope="module", params=list(FRICTION))
+@pytest.fixture(scope="module", params=list(CASES))
 def pair(request):
-    return request.param, _pair(FRICTION[request.param])
+    return request.param, _pair(CASES[request.param])
 
 
 def test_the_compiled_loop_ran(pair):

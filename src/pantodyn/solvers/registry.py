@@ -37,13 +37,13 @@ SOLVERS = {
 
 def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
     """Whether ``modal-newmark`` or ``direct-newmark`` runs the compiled time loop
-    (solvers.fastmodal): asked for (``simulation.compiled``), Newmark's integrator,
-    compatibility contact by a Lagrange multiplier, exactly diagonal modal matrices or the
-    banded FE ones, and numba importable."""
+    (solvers.fastmodal): asked for (``simulation.compiled``), Newmark's or HHT-alpha's
+    integrator, compatibility contact by a Lagrange multiplier, exactly diagonal modal
+    matrices or the banded FE ones, and numba importable."""
     sim = cfg.simulation
     if not getattr(sim, "compiled", True):
         return False
-    if getattr(sim, "integrator", "newmark") != "newmark":
+    if getattr(sim, "integrator", "newmark") not in ("newmark", "hht-alpha"):
         return False
     if cfg.contact.law != "compatibility" or cfg.contact.formulation != "lagrange":
         return False
