@@ -363,9 +363,9 @@ class Simulation(_Section):
     compiled: bool = Field(
         True,
         description="modal-newmark, direct-newmark: run the time loop compiled (numba) where "
-        "it applies (integrator 'newmark', compatibility contact by a Lagrange multiplier; "
-        "diagonal modal matrices or the banded FE ones); false "
-        "forces the Python loop (the same results to round-off)",
+        "it applies (integrator 'newmark' or 'hht-alpha', compatibility contact by a Lagrange "
+        "multiplier; diagonal modal matrices or the banded FE ones); false forces the Python "
+        "loop (the same results to round-off)",
     )
 
 
