@@ -34,6 +34,7 @@ CASES = (
     ("HHT-α −0.05, dt 0.25 ms, h 0.5 m", 2.5e-4, 0.5, HHT),
     ("HHT-α −0.05, dt 0.125 ms, h 0.5 m", 1.25e-4, 0.5, HHT),
     ("HHT-α −0.05, dt 0.125 ms, h 0.25 m", 1.25e-4, 0.25, HHT),
+    ("HHT-α −0.05, dt 0.125 ms, h 0.125 m", 1.25e-4, 0.125, HHT),
     ("HHT-α −0.05, dt 0.0625 ms, h 0.25 m", 6.25e-5, 0.25, HHT),
     ("HHT-α −0.05, dt 0.0625 ms, h 0.125 m", 6.25e-5, 0.125, HHT),
     ("HHT-α −0.05, dt 0.03125 ms, h 0.125 m", 3.125e-5, 0.125, HHT),
@@ -45,12 +46,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/data/direct_convergence.json")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--match", default="", help="run only the cases whose name contains this")
+    ap.add_argument("--match", default="", help="run only the cases whose name starts with this")
     args = ap.parse_args()
     out = Path(args.out)
     done = json.loads(out.read_text()) if out.exists() else {}
     for name, dt, h, *extra in CASES:
-        if name in done or args.match not in name:
+        if name in done or not name.startswith(args.match):
             continue
         over = [
             "simulation.speed_kmh=300",
@@ -75,12 +76,14 @@ def main() -> None:
 
 
 def print_table(done: dict) -> None:
-    print("| run | DOFs | " + " | ".join(KEYS) + " |")
-    print("|---|---|" + "---|" * len(KEYS))
+    print("| run | DOFs | " + " | ".join(KEYS) + " | separations | wall [s] |")
+    print("|---|---|" + "---|" * (len(KEYS) + 2))
     for name, res in done.items():
         st = res["statistics"]
         print(
-            f"| {name} | {res['n_free_dof']} | " + " | ".join(f"{st[k]:.2f}" for k in KEYS) + " |"
+            f"| {name} | {res['n_free_dof']} | "
+            + " | ".join(f"{st[k]:.2f}" for k in KEYS)
+            + f" | {res['counters']['contact_losses']} | {res['wall_s']:.0f} |"
         )
     a, b = (done.get(CASES[i][0]) for i in (1, 2))
     if a and b:
