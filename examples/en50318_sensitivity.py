@@ -24,10 +24,22 @@ from pantodyn.simulation import simulate
 #: name -> (what it changes, overrides)
 CASES = {
     "baseline": ("the preset as it is", []),
-    "dt-0.125ms": ("time step 0.125 ms", ["simulation.time_step=1.25e-4"]),
-    "dt-0.5ms": ("time step 0.5 ms", ["simulation.time_step=5e-4"]),
+    "dt-0.0625ms": ("time step 0.0625 ms", ["simulation.time_step=6.25e-5"]),
+    "dt-0.25ms": (
+        "time step 0.25 ms, element length 0.25 m",
+        ["simulation.time_step=2.5e-4", "mesh.element_length=0.25"],
+    ),
     "h-0.25m": ("element length 0.25 m", ["mesh.element_length=0.25"]),
-    "h-1m": ("element length 1 m", ["mesh.element_length=1.0", "simulation.time_step=2.5e-4"]),
+    "h-0.5m": ("element length 0.5 m", ["mesh.element_length=0.5"]),
+    "newmark": ("Newmark gamma = 0.55 instead of HHT-alpha", ["simulation.integrator=newmark"]),
+    "old-defaults": (
+        "the third session's numerics: Newmark gamma = 0.55, dt 0.25 ms, h 0.5 m",
+        [
+            "simulation.integrator=newmark",
+            "simulation.time_step=2.5e-4",
+            "mesh.element_length=0.5",
+        ],
+    ),
     "no-beta": ("no stiffness-proportional damping (beta = 0)", ["damping.beta=0.0"]),
     "modal-0.5pct": (
         "Rayleigh fitted to 0.5 % at 1 and 20 Hz (set B's modal 0.5 %)",

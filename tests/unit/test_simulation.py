@@ -58,8 +58,10 @@ def test_constraint_holds_while_in_contact(tiny_result):
 
 def test_settings_record_the_integrator_used(tiny_result):
     s = tiny_result.solver_settings
-    assert (s["integrator"], s["hht_alpha"]) == ("newmark", None)
-    assert (s["newmark_beta"], s["newmark_gamma"]) == (0.275625, 0.55)  # the preset's
+    assert (s["integrator"], s["hht_alpha"]) == ("hht-alpha", -0.05)  # the preset's
+    # derived from alpha: (1 - alpha)^2 / 4 and 1/2 - alpha
+    assert s["newmark_beta"] == pytest.approx(1.05**2 / 4, rel=1e-15)
+    assert s["newmark_gamma"] == pytest.approx(0.55, rel=1e-15)
 
 
 def test_hht_alpha_run_records_the_derived_beta_and_gamma(tiny_result):

@@ -39,6 +39,10 @@ BASE = [
     "line.spans=2",
     "analysis.spans=[]",
     "mesh.element_length=1.0",
+    # the numerics these cases (and their documented event sensitivities) were measured at:
+    # the third session's defaults, Newmark gamma 0.55 at 0.25 ms
+    "simulation.integrator=newmark",
+    "simulation.time_step=2.5e-4",
     "simulation.speed_kmh=300",
     "simulation.solver='modal-newmark'",
     # the basis these cases were measured on (the defaults have since grown to 150 Hz with

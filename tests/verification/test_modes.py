@@ -16,6 +16,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 import pantodyn
+from pantodyn.fem.model import build_catenary
 from pantodyn.fem.modes import compute_modes, wire_field
 from tolerances import EPS, FINITE_DIFFERENCE_ROUNDOFF_FACTOR, MODE_ORTHONORMALITY_ATOL
 
@@ -120,3 +121,12 @@ def test_mode_accessors_use_wire_field(catenary_modes):
     ):
         for a, b in zip(accessor(x), wire_field(cat.mesh, modes.vectors, wire, x), strict=True):
             assert_array_equal(a, b)
+
+
+def test_a_basis_beyond_the_eigensolvers_is_refused_with_advice():
+    """The full EN 50318 line at h = 0.125 m (17 600 free DOFs) with the default 150 Hz: ~2300
+    modes, beyond the dense solver's size and ARPACK's reasonable reach: a clear error, not
+    hours of computing."""
+    cat = build_catenary(pantodyn.load_config("en50318-2002", ["mesh.element_length=0.125"]))
+    with pytest.raises(ValueError, match="mesh.element_length = 0.25 m"):
+        compute_modes(cat, max_freq=150.0)

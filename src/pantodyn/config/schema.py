@@ -210,7 +210,7 @@ class Damping(_Section):
 class Mesh(_Section):
     """Finite-element discretisation."""
 
-    element_length: float = Field(0.5, gt=0, le=10, description="[m] largest beam element length")
+    element_length: float = Field(0.125, gt=0, le=10, description="[m] largest beam element length")
 
 
 class Frame(_Section):
@@ -324,7 +324,7 @@ class Simulation(_Section):
         "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4) or "
         "'modal-newmark' (the same basis, integrated as direct-newmark)",
     )
-    time_step: float = Field(2.5e-4, gt=0, le=0.01, description="[s] time step")
+    time_step: float = Field(1.25e-4, gt=0, le=0.01, description="[s] time step")
     start_x: float | None = Field(
         None, description="[m] pantograph position at t = 0 (default: the first support)"
     )
@@ -332,7 +332,7 @@ class Simulation(_Section):
         None, description="[m] position where the run ends (default: the last support)"
     )
     integrator: Literal["newmark", "hht-alpha"] = Field(
-        "newmark",
+        "hht-alpha",
         description="time integration of the Newmark solvers (direct-newmark, modal-newmark): "
         "'newmark' (Newmark's family with newmark_beta and newmark_gamma) or 'hht-alpha' "
         "(Hilber-Hughes-Taylor: second order with high-frequency damping; beta and gamma "

@@ -129,6 +129,14 @@ def compute_modes(
     wanted = n_modes if n_modes is not None else _string_mode_estimate(cat, max_freq or 0.0)
     if n_free <= DENSE_LIMIT or (n_free <= DENSE_MAX and wanted >= DENSE_FRACTION * n_free):
         return _dense_modes(cat, M, K, n_modes, max_freq)
+    if wanted > ARPACK_MAX:
+        what = f"n_modes = {n_modes}" if n_modes is not None else f"max_freq = {max_freq:g} Hz"
+        raise ValueError(
+            f"modal basis: {what} asks for about {wanted} modes of {n_free} free DOFs, beyond "
+            f"the dense eigensolver ({DENSE_MAX} DOFs) and ARPACK (~{ARPACK_MAX} modes, hours "
+            "here); use a coarser mesh (mesh.element_length = 0.25 m: 8800 DOFs on the "
+            "EN 50318 line), fewer spans or a lower modal.max_freq"
+        )
     # shift slightly below zero: K is positive definite, so the factorisation is safe and the
     # lowest modes are the best converged
     sigma = -1.0
@@ -173,6 +181,10 @@ DENSE_LIMIT = 1500
 #: modes in 2.1 s dense against ~30 s
 DENSE_MAX = 10000
 DENSE_FRACTION = 0.1
+#: beyond DENSE_MAX, the most modes asked of ARPACK: its cost grows like n k^2 (1692 modes of
+#: 4560 DOFs took 199-1424 s), so the EN 50318 line's ~2300 modes below 150 Hz at h = 0.125 m
+#: (17 600 DOFs) would take hours; such a request is refused with advice instead
+ARPACK_MAX = 1000
 
 
 def _dense_modes(cat, M, K, n_modes, max_freq) -> ModeSet:

@@ -12,6 +12,7 @@ from pydantic import BaseModel, ValidationError
 from pantodyn.config.schema import (
     Droppers,
     Line,
+    Mesh,
     ModelConfig,
     Pantograph,
     Presag,
@@ -175,7 +176,9 @@ def test_droppers_need_exactly_one_stiffness(kwargs):
 
 def test_simulation_integrator_and_hht_alpha_range():
     sim = Simulation()
-    assert (sim.integrator, sim.hht_alpha) == ("newmark", -0.05)  # Newmark by default
+    # HHT-alpha by default since the fourth session (docs/validation.md: the refinement study)
+    assert (sim.integrator, sim.hht_alpha) == ("hht-alpha", -0.05)
+    assert (sim.time_step, Mesh().element_length) == (1.25e-4, 0.125)
     assert Simulation(integrator="hht-alpha", hht_alpha=-1.0 / 3.0).hht_alpha == -1.0 / 3.0
     for bad in (0.01, -0.34):
         with pytest.raises(ValidationError, match="hht_alpha"):
