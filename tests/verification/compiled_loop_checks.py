@@ -102,3 +102,29 @@ def assert_agree_to_the_event_sensitivity(name, fast, slow):
     assert {k: fast.counters[k] for k in same} == same
     assert abs(fast.counters["dropper_iterations"] - slow.counters["dropper_iterations"]) <= 2
     assert_records_agree(name, fast, slow, rtol=1e-7)
+
+
+# -- the pairwise tests both modules run on their own ``pair`` fixture (imported there) --------
+def test_the_run_exercises_events_and_slack_droppers(pair):
+    _, (_, slow) = pair
+    assert_exercises_events_and_slack_droppers(slow)
+
+
+def test_counters_are_identical(pair):
+    _, (fast, slow) = pair
+    assert fast.counters == slow.counters
+
+
+def test_records_agree_to_round_off(pair):
+    name, (fast, slow) = pair
+    assert_records_agree(name, fast, slow)
+
+
+def test_constraint_measures_agree(pair):
+    _, (fast, slow) = pair
+    assert_constraint_measures_agree(fast, slow)
+
+
+def test_statistics_agree(pair):
+    _, (fast, slow) = pair
+    assert_statistics_agree(fast, slow)

@@ -24,7 +24,8 @@ from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
 from tolerances import COMPILED_LOOP_RTOL, EPS
 
-from .compiled_loop_checks import (
+# the pairwise tests shared with the other compiled-loop module, run here on this module's pair
+from .compiled_loop_checks import (  # noqa: F401
     assert_agree_to_the_event_sensitivity,
     assert_constraint_measures_agree,
     assert_exercises_events_and_slack_droppers,
@@ -34,6 +35,11 @@ from .compiled_loop_checks import (
     max_record_difference,
     run_pair,
     sliced,
+    test_constraint_measures_agree,
+    test_counters_are_identical,
+    test_records_agree_to_round_off,
+    test_statistics_agree,
+    test_the_run_exercises_events_and_slack_droppers,
 )
 
 pytest.importorskip("numba")
@@ -79,31 +85,6 @@ def test_the_compiled_loop_ran(pair):
     assert fast.solver_settings["time_loop"] == "compiled"
     assert slow.solver_settings["time_loop"] == "python"
     assert fast.solver_settings["basis_size"] == fast.solver_settings["n_free_dof"]
-
-
-def test_the_run_exercises_events_and_slack_droppers(pair):
-    _, (_, slow) = pair
-    assert_exercises_events_and_slack_droppers(slow)
-
-
-def test_counters_are_identical(pair):
-    _, (fast, slow) = pair
-    assert fast.counters == slow.counters
-
-
-def test_records_agree_to_round_off(pair):
-    name, (fast, slow) = pair
-    assert_records_agree(name, fast, slow)
-
-
-def test_constraint_measures_agree(pair):
-    _, (fast, slow) = pair
-    assert_constraint_measures_agree(fast, slow)
-
-
-def test_statistics_agree(pair):
-    _, (fast, slow) = pair
-    assert_statistics_agree(fast, slow)
 
 
 def test_closing_friction_agrees_to_the_event_sensitivity():

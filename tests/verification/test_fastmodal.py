@@ -22,7 +22,8 @@ from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
 from pantodyn.solvers.registry import compiled_loop
 
-from .compiled_loop_checks import (
+# the pairwise tests shared with the other compiled-loop module, run here on this module's pair
+from .compiled_loop_checks import (  # noqa: F401
     assert_agree_to_the_event_sensitivity,
     assert_constraint_measures_agree,
     assert_exercises_events_and_slack_droppers,
@@ -30,6 +31,11 @@ from .compiled_loop_checks import (
     assert_statistics_agree,
     hht,
     run_pair,
+    test_constraint_measures_agree,
+    test_counters_are_identical,
+    test_records_agree_to_round_off,
+    test_statistics_agree,
+    test_the_run_exercises_events_and_slack_droppers,
 )
 
 pytest.importorskip("numba")
@@ -82,31 +88,6 @@ def test_the_compiled_loop_ran(pair):
     _, (fast, slow) = pair
     assert fast.solver_settings["time_loop"] == "compiled"
     assert slow.solver_settings["time_loop"] == "python"
-
-
-def test_the_run_exercises_events_and_slack_droppers(pair):
-    _, (_, slow) = pair
-    assert_exercises_events_and_slack_droppers(slow)
-
-
-def test_counters_are_identical(pair):
-    _, (fast, slow) = pair
-    assert fast.counters == slow.counters
-
-
-def test_records_agree_to_round_off(pair):
-    name, (fast, slow) = pair
-    assert_records_agree(name, fast, slow)
-
-
-def test_constraint_measures_agree(pair):
-    _, (fast, slow) = pair
-    assert_constraint_measures_agree(fast, slow)
-
-
-def test_statistics_agree(pair):
-    _, (fast, slow) = pair
-    assert_statistics_agree(fast, slow)
 
 
 def test_progress_is_reported_to_the_end():
