@@ -17,7 +17,7 @@ from numpy.testing import assert_array_equal
 
 import pantodyn
 from pantodyn.fem.model import build_catenary
-from pantodyn.fem.modes import compute_modes, wire_field
+from pantodyn.fem.modes import _count_below, compute_modes, wire_field
 from tolerances import EPS, FINITE_DIFFERENCE_ROUNDOFF_FACTOR, MODE_ORTHONORMALITY_ATOL
 
 N_MODES = 40
@@ -123,10 +123,70 @@ def test_mode_accessors_use_wire_field(catenary_modes):
             assert_array_equal(a, b)
 
 
-def test_a_basis_beyond_the_eigensolvers_is_refused_with_advice():
-    """The full EN 50318 line at h = 0.125 m (17 600 free DOFs) with the default 150 Hz: ~2300
-    modes, beyond the dense solver's size and ARPACK's reasonable reach: a clear error, not
-    hours of computing."""
+def test_a_basis_beyond_the_memory_guard_is_refused_with_advice():
+    """The full EN 50318 line at h = 0.125 m (17 600 free DOFs) up to 1000 Hz: ~15 000 modes, a
+    2 GB basis: a clear one-line error before any eigensolver runs."""
     cat = build_catenary(pantodyn.load_config("en50318-2002", ["mesh.element_length=0.125"]))
-    with pytest.raises(ValueError, match="mesh.element_length = 0.25 m"):
-        compute_modes(cat, max_freq=150.0)
+    with pytest.raises(ValueError, match="use a coarser mesh, fewer spans or a lower"):
+        compute_modes(cat, max_freq=1000.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Spectrum slicing against the dense solver (EN 50318, 4 spans, h = 0.125 m: 7040 free DOFs)
+# --------------------------------------------------------------------------------------------
+
+SLICING_MAX_FREQ = 150.0  # [Hz] the default modal.max_freq
+#: modes whose eigenvalues lie closer than this (relative) are compared as one subspace: their
+#: individual vectors are fixed only to ~ (solver error) / gap, so for tighter pairs only their
+#: span is defined. 1e-6 leaves a margin of 1e3 to the 1e-9 frequency agreement.
+CLUSTER_RTOL = 1e-6
+#: frequency agreement asked by the design: both solvers are backward stable, so each
+#: eigenvalue is exact for K, M perturbed by ~ eps |K| (measured 8e-11 here)
+SLICED_FREQUENCY_RTOL = 1e-9
+#: 1 - |projection of a sliced mode on its dense cluster| asked by the design; the vectors of
+#: an isolated eigenvalue are accurate to ~ eps |K| / gap (measured 2e-13 here)
+SLICED_SHAPE_ATOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def four_spans_fine():
+    cfg = pantodyn.load_config("en50318-2002", ["line.spans=4", "mesh.element_length=0.125"])
+    cat = build_catenary(cfg)
+    # above the slicing's 150 Hz, so that the inertia counts are checked past it too
+    dense = compute_modes(cat, max_freq=2 * SLICING_MAX_FREQ, _solver="dense")
+    return cat, dense
+
+
+@pytest.mark.slow
+def test_inertia_count_equals_the_dense_eigenvalue_count(four_spans_fine):
+    cat, dense = four_spans_fine
+    M, K = cat.free_matrices()
+    w2 = dense.omega**2
+    # at the middle of every 7th gap of the spectrum, and at shifts not placed in a gap
+    mids = 0.5 * (w2[:-1] + w2[1:])[::7]
+    others = np.linspace(1.0, w2[-1], 97)
+    for shift in np.concatenate([[-1.0], mids, others]):
+        assert _count_below(K, M, shift) == np.count_nonzero(w2 < shift), shift
+
+
+@pytest.mark.slow
+def test_sliced_modes_equal_the_dense_modes(four_spans_fine):
+    cat, dense = four_spans_fine
+    sliced = compute_modes(cat, max_freq=SLICING_MAX_FREQ, _solver="sliced")
+    keep = dense.frequencies_hz <= SLICING_MAX_FREQ
+    omega_d, V_d = dense.omega[keep], dense.vectors[:, keep]
+    assert sliced.n_modes == len(omega_d)
+    assert np.abs(sliced.omega / omega_d - 1.0).max() <= SLICED_FREQUENCY_RTOL
+    # the round-off model of MODE_ORTHONORMALITY_ATOL, n_modes sqrt(n_dof) EPS, at this size
+    # (919 modes of 7040 DOFs: 1.7e-11; measured 1.6e-12 to 3.4e-12); the vectors of different
+    # slices come from different ARPACK runs, orthogonal only through their accuracy
+    roundoff = sliced.n_modes * np.sqrt(len(cat.free)) * EPS
+    mass_err, stiffness_err = orthonormality_errors(cat, sliced)
+    C = V_d.T @ (cat.M @ sliced.vectors)  # M-inner products, dense x sliced
+    shape_err = np.empty(sliced.n_modes)
+    for i, w in enumerate(omega_d):
+        cluster = np.abs(omega_d**2 - w**2) <= CLUSTER_RTOL * w**2
+        shape_err[i] = 1.0 - np.linalg.norm(C[cluster, i])
+    assert mass_err <= roundoff
+    assert stiffness_err <= roundoff
+    assert shape_err.max() <= SLICED_SHAPE_ATOL

@@ -112,6 +112,7 @@ def compute_modes(
     cat: Catenary,
     n_modes: int | None = None,
     max_freq: float | None = None,
+    _solver: str | None = None,
 ) -> ModeSet:
     """The lowest ``n_modes`` modes, or all modes below ``max_freq`` [Hz].
 
@@ -121,32 +122,47 @@ def compute_modes(
     n_modes : int, optional
     max_freq : float, optional
         [Hz]; the solve grows its request until the highest mode found lies above it.
+    _solver : {"dense", "arpack", "sliced"}, optional
+        Force one eigensolver (for tests); by default it is chosen by size: dense LAPACK for
+        small models or many modes of up to DENSE_MAX DOFs, one ARPACK run for up to
+        ARPACK_MAX modes, spectrum slicing (:func:`_sliced_eigenpairs`) beyond.
     """
     if (n_modes is None) == (max_freq is None):
         raise ValueError("compute_modes: give exactly one of n_modes or max_freq")
     M, K = cat.free_matrices()
     n_free = M.shape[0]
     wanted = n_modes if n_modes is not None else _string_mode_estimate(cat, max_freq or 0.0)
-    if n_free <= DENSE_LIMIT or (n_free <= DENSE_MAX and wanted >= DENSE_FRACTION * n_free):
+    if _solver is None:
+        if n_free <= DENSE_LIMIT or (n_free <= DENSE_MAX and wanted >= DENSE_FRACTION * n_free):
+            _solver = "dense"
+        else:
+            _solver = "arpack" if wanted <= ARPACK_MAX else "sliced"
+    if _solver == "dense":
         return _dense_modes(cat, M, K, n_modes, max_freq)
-    if wanted > ARPACK_MAX:
+    if wanted * n_free > MAX_BASIS_ENTRIES:
         what = f"n_modes = {n_modes}" if n_modes is not None else f"max_freq = {max_freq:g} Hz"
         raise ValueError(
-            f"modal basis: {what} asks for about {wanted} modes of {n_free} free DOFs, beyond "
-            f"the dense eigensolver ({DENSE_MAX} DOFs) and ARPACK (~{ARPACK_MAX} modes, hours "
-            "here); use a coarser mesh (mesh.element_length = 0.25 m: 8800 DOFs on the "
-            "EN 50318 line), fewer spans or a lower modal.max_freq"
+            f"modal basis: {what} asks for about {wanted} modes of {n_free} free DOFs "
+            f"({8e-9 * wanted * n_free:.1f} GB per copy of the basis, beyond the "
+            f"{8e-9 * MAX_BASIS_ENTRIES:.1f} GB allowed); use a coarser mesh, fewer spans "
+            "or a lower modal.max_freq"
         )
+    if n_modes is not None and not 1 <= n_modes < n_free:
+        raise ValueError(f"n_modes = {n_modes}: must be in [1, {n_free - 1}]")
+    if max_freq is not None and max_freq <= 0:
+        raise ValueError(f"max_freq = {max_freq}: must be > 0 Hz")
+    if _solver == "sliced":
+        target = np.inf if max_freq is None else (2 * np.pi * max_freq) ** 2
+        w2, vec = _sliced_eigenpairs(K, M, target, n_modes)
+        return _mode_set(cat, w2, vec)
+    if _solver != "arpack":
+        raise ValueError(f"_solver = {_solver!r}: one of 'dense', 'arpack', 'sliced'")
     # shift slightly below zero: K is positive definite, so the factorisation is safe and the
     # lowest modes are the best converged
     sigma = -1.0
     if n_modes is not None:
-        if not 1 <= n_modes < n_free:
-            raise ValueError(f"n_modes = {n_modes}: must be in [1, {n_free - 1}]")
         w2, vec = _eigsh(K, M, n_modes, sigma)
     else:
-        if max_freq <= 0:
-            raise ValueError(f"max_freq = {max_freq}: must be > 0 Hz")
         target = (2 * np.pi * max_freq) ** 2
         k = max(20, int(1.15 * _string_mode_estimate(cat, max_freq)) + 10)
         while True:
@@ -181,10 +197,15 @@ DENSE_LIMIT = 1500
 #: modes in 2.1 s dense against ~30 s
 DENSE_MAX = 10000
 DENSE_FRACTION = 0.1
-#: beyond DENSE_MAX, the most modes asked of ARPACK: its cost grows like n k^2 (1692 modes of
-#: 4560 DOFs took 199-1424 s), so the EN 50318 line's ~2300 modes below 150 Hz at h = 0.125 m
-#: (17 600 DOFs) would take hours; such a request is refused with advice instead
+#: beyond DENSE_MAX, the most modes asked of one ARPACK run: its cost grows like n k^2 (1692
+#: modes of 4560 DOFs took 199-1424 s); beyond it the spectrum is sliced
+#: (:func:`_sliced_eigenpairs`), whose cost grows only linearly with the modes wanted
 ARPACK_MAX = 1000
+#: the largest basis computed, in entries (free DOFs x modes): 1.2 GB per copy of the basis in
+#: float64; the EN 50318 line at h = 0.125 m and 150 Hz needs 17 600 x ~2300 = 4e7
+MAX_BASIS_ENTRIES = 150_000_000
+#: eigenpairs asked of each shift-invert ARPACK run when slicing the spectrum
+SLICE_MODES = 200
 
 
 def _dense_modes(cat, M, K, n_modes, max_freq) -> ModeSet:
@@ -208,3 +229,132 @@ def _eigsh(K, M, k, sigma):
     w2, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", mode="normal")
     order = np.argsort(w2)
     return w2[order], vec[:, order]
+
+
+def _count_below(K, M, shift: float) -> int:
+    """The number of eigenvalues of ``K phi = lam M phi`` below ``shift``, exactly.
+
+    By Sylvester's law of inertia (M positive definite) it is the number of negative
+    eigenvalues of ``A = K - shift M``, which equals the number of negative pivots ``D`` of
+    ``A = L D L^T``. SuperLU with the natural ordering and no pivoting (threshold 0,
+    symmetric mode) computes ``A = L U`` with a unit lower ``L``, that is ``U = D L^T``; for a
+    banded matrix there is no fill outside the band. Without pivoting the factorisation could
+    in principle lose accuracy through a small pivot, so its backward error is checked on a
+    random vector: a small one means the count is exact for a matrix within round-off of ``A``,
+    hence for ``A`` itself when ``shift`` lies in a gap of the spectrum (as the slicing's cuts
+    do).
+
+    Raises
+    ------
+    RuntimeError
+        If SuperLU pivoted, a pivot is zero (``shift`` is an eigenvalue) or the backward error
+        is not at round-off level: the count cannot be trusted.
+    """
+    A = (K - shift * M).tocsc()
+    n = A.shape[0]
+    lu = spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    identity = np.arange(n)
+    if not (np.array_equal(lu.perm_r, identity) and np.array_equal(lu.perm_c, identity)):
+        raise RuntimeError(f"inertia count at {shift:g}: the LDL^T factorisation pivoted")
+    d = lu.U.diagonal()
+    if np.any(d == 0.0) or not np.all(np.isfinite(d)):
+        raise RuntimeError(f"inertia count at {shift:g}: a zero pivot (shift at an eigenvalue)")
+    x = np.random.default_rng(0).standard_normal(n)
+    residual = np.linalg.norm(A @ x - lu.L @ (lu.U @ x))
+    scale = spla.norm(A, 1) * np.linalg.norm(x)
+    if not residual <= INERTIA_BACKWARD_ERROR * scale:
+        raise RuntimeError(
+            f"inertia count at {shift:g}: LDL^T backward error {residual / scale:.1e} is not "
+            "at round-off level"
+        )
+    return int(np.count_nonzero(d < 0.0))
+
+
+#: the largest relative backward error |A x - L U x| / (|A|_1 |x|) accepted of the unpivoted
+#: LDL^T: round-off is ~ band width x eps = 1e-15 here, growth through a small pivot shows as
+#: orders of magnitude more
+INERTIA_BACKWARD_ERROR = 1e-12
+
+
+def _sliced_eigenpairs(K, M, target: float, n_modes: int | None = None, k: int = SLICE_MODES):
+    """All eigenpairs with ``lam <= target`` (or the lowest ``n_modes``), by spectrum slicing.
+
+    Each slice is one shift-invert ARPACK run, ``eigsh(K, M=M, sigma=s, k=k, which="LM")``,
+    which returns the ``k`` eigenvalues nearest ``s``: a contiguous stretch of the spectrum.
+    The slices are merged at cuts ``tau`` placed at the middle of a wide gap between found
+    eigenvalues, each slice contributing exactly its eigenvalues in ``(previous tau, tau)``,
+    so there are no duplicates. Completeness is proved, not assumed: at every cut the number of
+    eigenvalues accepted so far must equal the exact count below the cut
+    (:func:`_count_below`); a slice that fails is retried with more eigenpairs and a lower
+    shift, and an error is raised if that fails too. The next shift is placed from the local
+    spacing of the spectrum so that the slices overlap.
+
+    Returns
+    -------
+    w2 : (m,) ascending eigenvalues; vec : (n, m) M-orthonormal eigenvectors
+    """
+    n = K.shape[0]
+    lo = -1.0  # K is positive definite: no eigenvalue below the first cut
+    if _count_below(K, M, lo) != 0:
+        raise RuntimeError("modal basis: K - (-1) M is not positive definite")
+    kept_w2: list[np.ndarray] = []
+    kept_vec: list[np.ndarray] = []
+    n_kept = 0
+    sigma = lo
+    while True:
+        for attempt in range(SLICE_ATTEMPTS):
+            k_run = min(int(k * 1.5**attempt), n - 1)
+            w2, vec = _eigsh(K, M, k_run, sigma)
+            above = w2 > lo
+            final = w2[-1] > target or (n_modes is not None and n_kept + above.sum() >= n_modes)
+            tau = _slice_cut(w2, lo, sigma, target if w2[-1] > target else None)
+            take = above & (w2 < tau)
+            if tau > lo and _count_below(K, M, tau) == n_kept + take.sum():
+                break
+            # a miss: reach further down and wider
+            sigma = lo if sigma == lo else 0.5 * (lo + sigma)
+        else:
+            raise RuntimeError(
+                f"modal basis: spectrum slicing could not verify the eigenvalues above "
+                f"{lo:g} (rad/s)^2 against the exact inertia count after {SLICE_ATTEMPTS} tries"
+            )
+        kept_w2.append(w2[take])
+        kept_vec.append(vec[:, take])
+        n_kept += int(take.sum())
+        if final and (tau > target or (n_modes is not None and n_kept >= n_modes)):
+            break
+        # the next shift: above the cut by SLICE_ADVANCE k local spacings (from the top quarter
+        # of this slice), so that the next k nearest reach back below the cut (the spacing in
+        # lam grows with lam for a string-like spectrum, which only widens the overlap)
+        top = w2[-max(4, len(w2) // 4) :]
+        spacing = (top[-1] - top[0]) / (len(top) - 1)
+        lo = tau
+        sigma = tau + SLICE_ADVANCE * k * spacing
+    w2 = np.concatenate(kept_w2)
+    vec = np.concatenate(kept_vec, axis=1)
+    keep = w2 <= target if n_modes is None else np.arange(n_modes)
+    return w2[keep], vec[:, keep]
+
+
+#: tries per slice before slicing gives up (each with 1.5 times more eigenpairs)
+SLICE_ATTEMPTS = 3
+#: the next shift lies this many k-fractions of the local spacing above the cut
+SLICE_ADVANCE = 0.35
+
+
+def _slice_cut(w2, lo, sigma, target):
+    """Where to cut a slice: between ``target`` and the next eigenvalue found if the slice
+    reaches past it, else in the middle of the widest relative gap among the found eigenvalues
+    above both the shift and ``lo`` (the upper half of the slice, leaving the two outermost
+    eigenvalues out)."""
+    if target is not None:
+        # above target, so that the count there covers every eigenvalue kept, and below the
+        # next eigenvalue found
+        above = w2[w2 > target]
+        return 0.5 * (max(target, lo) + above[0])
+    idx = np.flatnonzero((w2[:-3] >= max(sigma, lo)) & (w2[:-3] > lo))
+    if len(idx) == 0:
+        return lo  # nothing usable above the cut: the caller retries
+    gaps = (w2[idx + 1] - w2[idx]) / w2[idx + 1]
+    i = idx[int(np.argmax(gaps))]
+    return 0.5 * (w2[i] + w2[i + 1])
