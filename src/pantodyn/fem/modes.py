@@ -338,8 +338,10 @@ def _sliced_eigenpairs(K, M, target: float, n_modes: int | None = None, k: int =
 
 #: tries per slice before slicing gives up (each with 1.5 times more eigenpairs)
 SLICE_ATTEMPTS = 3
-#: the next shift lies this many k-fractions of the local spacing above the cut
-SLICE_ADVANCE = 0.35
+#: the next shift lies this many k-fractions of the local spacing above the cut. The catenary's
+#: spectrum is banded (span-periodic droppers), so the spacing estimate is rough: 0.35 once left
+#: the next slice short of the cut on the EN 50318 line (caught by the count, then retried)
+SLICE_ADVANCE = 0.25
 
 
 def _slice_cut(w2, lo, sigma, target):
@@ -355,6 +357,9 @@ def _slice_cut(w2, lo, sigma, target):
     idx = np.flatnonzero((w2[:-3] >= max(sigma, lo)) & (w2[:-3] > lo))
     if len(idx) == 0:
         return lo  # nothing usable above the cut: the caller retries
+    # the upper half: relative gaps are widest at the bottom of the spectrum, and a cut there
+    # would waste most of the slice
+    idx = idx[len(idx) // 2 :]
     gaps = (w2[idx + 1] - w2[idx]) / w2[idx + 1]
     i = idx[int(np.argmax(gaps))]
     return 0.5 * (w2[i] + w2[i + 1])
