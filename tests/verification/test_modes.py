@@ -190,3 +190,14 @@ def test_sliced_modes_equal_the_dense_modes(four_spans_fine):
     assert mass_err <= roundoff
     assert stiffness_err <= roundoff
     assert shape_err.max() <= SLICED_SHAPE_ATOL
+
+
+def test_sliced_lowest_modes_equal_the_dense_ones():
+    """The n_modes form of the slicing (lowest 300 modes, slices of 200), on 3 spans at
+    h = 0.25 m: the same eigenvalues as the dense solver, to SLICED_FREQUENCY_RTOL."""
+    cfg = pantodyn.load_config("en50318-2002", ["line.spans=3", "mesh.element_length=0.25"])
+    cat = build_catenary(cfg)
+    sliced = compute_modes(cat, n_modes=300, _solver="sliced")
+    dense = compute_modes(cat, n_modes=300, _solver="dense")
+    assert sliced.n_modes == 300
+    assert np.abs(sliced.omega / dense.omega - 1.0).max() <= SLICED_FREQUENCY_RTOL

@@ -1,7 +1,9 @@
 r"""Natural modes of the catenary linearised about its static state (all droppers taut).
 
 Solves ``K phi = omega^2 M phi`` on the free DOFs with a sparse shift-invert Lanczos
-eigensolver (ARPACK via :func:`scipy.sparse.linalg.eigsh`), mass-normalised so that
+eigensolver (ARPACK via :func:`scipy.sparse.linalg.eigsh`), or dense LAPACK for small models,
+or, for more modes than one ARPACK run can afford, by spectrum slicing with a completeness
+proof from Sylvester's inertia (:func:`_sliced_eigenpairs`); mass-normalised so that
 ``Phi^T M Phi = I``. :func:`wire_field` evaluates any field (a mode, the static shape) with
 the element's own Hermite shape functions, so slopes and curvatures are consistent with the FE
 model, as the moving contact point needs.
