@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse.linalg as spla
+from threadpoolctl import threadpool_limits
 
 from . import beam
 from .assembly import DOF_PER_NODE, WIRE_OFFSET, Mesh
@@ -228,7 +229,12 @@ def _dense_modes(cat, M, K, n_modes, max_freq) -> ModeSet:
 
 
 def _eigsh(K, M, k, sigma):
-    w2, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", mode="normal")
+    # one BLAS thread: ARPACK's work is many small level-1/2 operations on vectors of n, where
+    # threads only add synchronisation; on a busy machine they spin against each other.
+    # Measured (4 spans at h = 0.125 m, 919 modes sliced, 2 cores with another job running):
+    # 62.7 s with one thread against 150.2 s with two
+    with threadpool_limits(limits=1, user_api="blas"):
+        w2, vec = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", mode="normal")
     order = np.argsort(w2)
     return w2[order], vec[:, order]
 
