@@ -162,9 +162,10 @@ def test_inertia_count_equals_the_dense_eigenvalue_count(four_spans_fine):
     cat, dense = four_spans_fine
     M, K = cat.free_matrices()
     w2 = dense.omega**2
-    # at the middle of every 7th gap of the spectrum, and at shifts not placed in a gap
+    # at the middle of every 7th gap of the spectrum, and at shifts not placed in a gap (short
+    # of the top: a shift equal to an eigenvalue has no defined count, the top one included)
     mids = 0.5 * (w2[:-1] + w2[1:])[::7]
-    others = np.linspace(1.0, w2[-1], 97)
+    others = np.linspace(1.0, w2[-1], 97, endpoint=False)
     for shift in np.concatenate([[-1.0], mids, others]):
         assert _count_below(K, M, shift) == np.count_nonzero(w2 < shift), shift
 
