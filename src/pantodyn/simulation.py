@@ -245,6 +245,9 @@ def simulate(
         "n_free_dof": int(len(cat.free)),
         "basis_size": int(getattr(engine, "basis_size", engine.structure.n)),
         "time_loop": "compiled" if hasattr(engine, "run_recorded") else "python",
+        # modal-rk4: the RK4 sub-steps per time step it ran, and the stable step they keep to
+        "rk4_substeps": int(engine.substeps) if hasattr(engine, "substeps") else None,
+        "rk4_stable_step_s": float(engine.stable_step) if hasattr(engine, "stable_step") else None,
         "max_constraint_error_m": float(engine.max_constraint_error),
         "max_constraint_drift_m": float(getattr(engine, "max_constraint_drift", 0.0)),
         "pantodyn_version": __version__,

@@ -109,7 +109,9 @@ def test_bad_runs_get_one_clear_line(overrides, words):
         assert w in msg
 
 
-def test_rk4_step_too_coarse_for_the_basis_is_reported(capsys, tmp_path):
+def test_rk4_substeps_too_few_for_the_basis_are_reported(capsys, tmp_path):
+    """An explicit simulation.rk4_substeps below RK4's stable step on the basis is refused in
+    one line (with "auto", the default, the solver sub-steps instead)."""
     code = main(
         [
             "run",
@@ -123,6 +125,8 @@ def test_rk4_step_too_coarse_for_the_basis_is_reported(capsys, tmp_path):
             "simulation.time_step=0.007",
             "--set",
             "simulation.speed_kmh=50",
+            "--set",
+            "simulation.rk4_substeps=1",
             "--quiet",
             "-o",
             str(tmp_path / "out"),
@@ -130,7 +134,8 @@ def test_rk4_step_too_coarse_for_the_basis_is_reported(capsys, tmp_path):
     )
     err = capsys.readouterr().err
     assert code == 1
-    assert "too coarse for RK4" in err and "Traceback" not in err
+    assert "simulation.rk4_substeps = 1 is too few" in err and "Traceback" not in err
+    assert "needs rk4_substeps >= " in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out" / "result.nc").exists()  # nothing that looks valid
 
 

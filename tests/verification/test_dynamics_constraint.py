@@ -43,7 +43,7 @@ def simulate_and_read(kind):
         if kind == "modal-newmark":
             sol = NewmarkSolver(st, pan, CompatibilityContact(), **common)
         else:
-            sol = RK4Solver(st, pan, CompatibilityContact(), omega_max=float(omega.max()), **common)
+            sol = RK4Solver(st, pan, CompatibilityContact(), **common)
     rows = []
 
     def observe(s):

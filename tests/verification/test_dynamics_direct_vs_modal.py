@@ -28,7 +28,7 @@ from pantodyn.config.schema import Damping
 from pantodyn.contact import CompatibilityContact
 from pantodyn.pantograph import lumped_pantograph
 from pantodyn.solvers.base import SimulationError, State
-from pantodyn.solvers.modal import RK4_STABILITY, RK4Solver
+from pantodyn.solvers.modal import RK4_STABILITY, RK4Solver, rk4_amplification
 from pantodyn.solvers.newmark import NewmarkSolver
 from pantodyn.solvers.structure import fe_structure, modal_structure
 
@@ -66,7 +66,7 @@ def _solver(kind, line, dt):
     st = modal_structure(cat, vectors, cfg.damping, omega=omega)
     if kind == "modal-newmark":
         return NewmarkSolver(st, pan, CompatibilityContact(), **common)
-    return RK4Solver(st, pan, CompatibilityContact(), omega_max=float(omega.max()), **common)
+    return RK4Solver(st, pan, CompatibilityContact(), **common)
 
 
 def _difference(a, b):
@@ -106,32 +106,40 @@ def test_rk4_full_basis_converges_to_direct_newmark(line):
 
 
 def test_rk4_step_check_and_stability_limit(line):
-    """RK4's limit on the imaginary axis, |omega dt| < 2 sqrt(2): the solver refuses a step
-    beyond it for its highest mode, and that mode, integrated alone, grows or decays per step
-    exactly by the amplification factor |R(i omega dt)| of classical RK4."""
+    """RK4's limit on the imaginary axis, |omega dt| < 2 sqrt(2), on the undamped full basis:
+    the solver finds it as its stable step, refuses an explicit sub-step count beyond it,
+    sub-steps beyond it by itself ("auto"), and the highest mode, integrated alone, grows or
+    decays per classical RK4 step exactly by the amplification factor |R(i omega h)|."""
     cfg, cat, vectors, omega = line
     w_max = float(omega.max())
     pan = lumped_pantograph(cfg.pantograph)
     st = modal_structure(cat, vectors, Damping(kind="rayleigh"))  # undamped
     limit = RK4_STABILITY / w_max
-    with pytest.raises(SimulationError, match="too coarse for RK4"):
-        RK4Solver(
+
+    def make(dt, substeps="auto"):
+        return RK4Solver(
             st,
             pan,
             CompatibilityContact(),
             speed=SPEED,
-            time_step=1.01 * limit,
+            time_step=dt,
             x_start=X0,
             x_end=X1,
-            omega_max=w_max,
+            substeps=substeps,
         )
+
+    sol = make(0.95 * limit, substeps=1)
+    # the pantograph's own modes (<= 4 Hz) are far slower: the top structural mode binds;
+    # the bisection is exact to round-off
+    assert sol.stable_step == pytest.approx(limit, rel=1e-12)
+    with pytest.raises(SimulationError, match="rk4_substeps = 1 is too few") as err:
+        make(1.01 * limit, substeps=1)
+    assert "needs rk4_substeps >= 2" in str(err.value) and "\n" not in str(err.value)
+    assert make(1.01 * limit).substeps == 2
     top = int(np.argmax(omega))
-    for ratio in (0.95, 1.03):
-        dt = ratio * limit
-        sol = RK4Solver(
-            st, pan, CompatibilityContact(), speed=SPEED, time_step=dt, x_start=X0, x_end=X1
-        )
-        n = st.n
+    n = st.n
+
+    def at_rest_but_top(sol):
         s0 = np.zeros(n)
         s0[top] = 1e-6  # small: no dropper goes slack (that would couple the modes)
         state = State(
@@ -146,17 +154,36 @@ def test_rk4_step_check_and_stability_limit(line):
             in_contact=False,
             slack=np.zeros(len(cat.static.dropper_elongation), dtype=bool),
         )
-        state = sol._accelerations(state, False)
-        steps = 20
-        for _ in range(steps):
-            state = sol._step(state, dt, False)
-        assert not state.slack.any()
-        amplitude = np.hypot(state.s[top], state.sd[top] / w_max) / 1e-6
-        z = 1j * w_max * dt
-        growth = abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) ** steps
+        return sol._accelerations(state, False)
+
+    def amplitude(s, sd):
+        return np.hypot(s[top], sd[top] / w_max) / 1e-6
+
+    steps = 20
+    dofs = np.arange(pan.n)
+    for ratio in (0.95, 1.03):
+        # one classical RK4 step of h (the solver's sub-step), beyond the limit too
+        h = ratio * limit
+        state = at_rest_but_top(sol)
+        Q, Qd = sol._pack(state, dofs)
+        a = np.concatenate([state.sdd, state.ydd])
+        for k in range(steps):
+            Q, Qd = sol._rk4(k * h, Q, Qd, a, h, dofs, False, None)
+            a, _, slack = sol._deriv((k + 1) * h, Q, Qd, dofs, False)
+            assert not slack.any()
+        growth = abs(rk4_amplification(1j * w_max * h)) ** steps
         # the energy norm of a mode scales by |R| per step exactly (the step matrix is normal)
-        assert amplitude == pytest.approx(growth, rel=1e-9)
+        assert amplitude(Q[:n], Qd[:n]) == pytest.approx(growth, rel=1e-9)
         assert (growth < 1.0) == (ratio < 1.0)
         # the other modes stay at rest (free flight: modes are uncoupled)
-        others = np.delete(state.s, top)
-        assert np.max(np.abs(others)) < 1e-12 * 1e-6
+        assert np.max(np.abs(np.delete(Q[:n], top))) < 1e-12 * 1e-6
+    # "auto" beyond the limit: each step is two sub-steps of half of it, stable, by the same
+    # factor
+    dt = 1.03 * limit
+    sol = make(dt)
+    state = at_rest_but_top(sol)
+    for _ in range(steps):
+        state = sol._step(state, dt, False)
+    growth = abs(rk4_amplification(0.5j * w_max * dt)) ** (2 * steps)
+    assert amplitude(state.s, state.sd) == pytest.approx(growth, rel=1e-9)
+    assert growth < 1.0

@@ -360,6 +360,13 @@ class Simulation(_Section):
         description="[-] Newmark gamma (> 1/2 damps high frequencies: see docs/dynamics.md); "
         "not used with integrator = 'hht-alpha' (derived from hht_alpha there)",
     )
+    rk4_substeps: Annotated[int, Field(ge=1, le=10000)] | Literal["auto"] = Field(
+        "auto",
+        description="[-] modal-rk4 only: classical RK4 sub-steps per time step; 'auto' takes "
+        "the fewest that keep each sub-step within 0.9 of RK4's exact stable step on the basis "
+        "(damping included: stiffness-damped top modes are overdamped and limit it); a count "
+        "too small for stability is refused",
+    )
     compiled: bool = Field(
         True,
         description="modal-newmark, direct-newmark: run the time loop compiled (numba) where "

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..config.schema import ModelConfig
 from ..fem.model import Catenary
 from ..pantograph.lumped import LumpedPantograph
@@ -95,7 +93,7 @@ def make_solver(
         basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
         if name == "modal-rk4":
-            solver = RK4Solver(st, pan, contact, omega_max=float(np.max(omega)), **common)
+            solver = RK4Solver(st, pan, contact, substeps=sim.rk4_substeps, **common)
         else:
             # the same integrator and contact treatment as direct-newmark: with the full basis
             # it is the direct solver in other coordinates (tests/verification); compiled
