@@ -78,6 +78,28 @@ def test_hht_alpha_run_records_the_derived_beta_and_gamma(tiny_result):
     assert result.statistics["mean"] == pytest.approx(tiny_result.statistics["mean"], rel=0.01)
 
 
+def test_rk4_run_records_its_substeps(tiny_result):
+    """modal-rk4's settings say how many RK4 sub-steps it ran per time step and the stable step
+    they keep to; the Newmark solvers have none."""
+    assert tiny_result.solver_settings["rk4_substeps"] is None
+    assert tiny_result.solver_settings["rk4_stable_step_s"] is None
+    # a 400 Hz basis at 4 ms: beyond RK4's stable step, 2 sub-steps with "auto"
+    rk4 = TINY + [
+        "simulation.solver=modal-rk4",
+        "modal.max_freq=400",
+        "simulation.time_step=4e-3",
+        "simulation.speed_kmh=50",  # 10 steps per element at 4 ms
+    ]
+    s = simulate(pantodyn.load_config("en50318-2002", rk4)).solver_settings
+    assert s["integrator"] == "rk4"
+    assert s["rk4_stable_step_s"] < 4e-3
+    assert s["rk4_substeps"] == int(np.ceil(4e-3 / (0.9 * s["rk4_stable_step_s"]))) == 2
+    s3 = simulate(
+        pantodyn.load_config("en50318-2002", rk4 + ["simulation.rk4_substeps=3"])
+    ).solver_settings
+    assert s3["rk4_substeps"] == 3 and s3["rk4_stable_step_s"] == s["rk4_stable_step_s"]
+
+
 def test_mean_force_is_near_the_static_uplift(tiny_result):
     # the mean contact force equals the uplift (120 N) less the frame spring's share of the
     # mean head height (50 N/m * a few cm) and inertial terms: 5 % is generous at 150 km/h

@@ -26,7 +26,6 @@ from pantodyn.config.schema import Damping, Pantograph, Wire
 from pantodyn.contact import CompatibilityContact
 from pantodyn.fem.model import single_wire
 from pantodyn.pantograph import lumped_pantograph
-from pantodyn.simulation import simulate
 from pantodyn.solvers import modal
 from pantodyn.solvers.base import SimulationError, State
 from pantodyn.solvers.modal import (
@@ -41,7 +40,8 @@ from pantodyn.solvers.modal import (
     rk4_stable_step,
     rk4_stable_step_matrices,
 )
-from pantodyn.solvers.structure import modal_structure
+from pantodyn.solvers.newmark import NewmarkSolver
+from pantodyn.solvers.structure import fe_structure, modal_structure
 
 
 def _q_coefficients(c: float) -> list[float]:
@@ -303,54 +303,76 @@ def test_shorter_steps_use_fewer_substeps():
 
 # -- a small line at the default corrected basis -----------------------------------------------
 
-# EN 50318 cut to two spans, 0.5 m elements, the default basis (150 Hz, droppers+contact) and
-# Rayleigh damping (beta = 1e-4 s): its top vectors are overdamped and need sub-steps at
-# dt = 0.1 ms. 150 km/h from mid-span 1 (level static profile) over 30 m, no contact loss.
-LINE = [
-    "line.spans=2",
-    "analysis.spans=[]",
-    "mesh.element_length=0.5",
-    "simulation.speed_kmh=150",
-    "simulation.start_x=27.5",
-    "simulation.end_x=57.5",
-    "simulation.time_step=1e-4",
-    "simulation.integrator='newmark'",
-    "simulation.newmark_beta=0.25",
-    "simulation.newmark_gamma=0.5",
-]
-WINDOW = (37.5, 52.5)
-
-
-def _filtered(r):
-    x = r.position
-    w = (x >= WINDOW[0]) & (x <= WINDOW[1])
-    return lowpass(r.time, r.contact_force, 20.0, 4)[w]
+# EN 50318 cut to two spans at the default numerics' mesh (0.125 m elements; the small line of
+# test_dynamics_direct_vs_modal.py, finer), the preset's pantograph and Rayleigh damping
+# (beta = 1e-4 s) and the default basis: modes below 150 Hz with the dropper and contact
+# corrections (over the run), 718 vectors up to 6.2 kHz. Its top vectors are overdamped
+# (zeta ~ 2): the stable step is 19.6 us, so dt = 0.1 ms needs 6 sub-steps (with 0.25 m
+# elements the top is 1.6 kHz and 0.26 ms is stable: no sub-steps). 150 km/h from mid-span 1
+# (level static profile) to x = 57.5 m, no contact loss; Newmark is the solvers' trapezoidal
+# rule (beta 1/4, gamma 1/2), as in test_dynamics_direct_vs_modal.py.
+SPEED = 150.0 / 3.6
+LX0, LX1 = 27.5, 57.5
+WINDOW = (LX0 + 10.0, LX1 - 5.0)
+LINE_DT = 1e-4
 
 
 @pytest.fixture(scope="module")
 def line_runs():
+    cfg = pantodyn.load_config(
+        "en50318-2002", ["line.spans=2", "analysis.spans=[]", "mesh.element_length=0.125"]
+    )
+    cat = pantodyn.build_catenary(cfg)
+    basis, omega = modal_basis(cat, 150.0, "droppers+contact", window=(LX0, LX1))
+    st = modal_structure(cat, basis, cfg.damping, omega=omega)
+    pan = lumped_pantograph(cfg.pantograph)
+    common = dict(speed=SPEED, time_step=LINE_DT, x_start=LX0, x_end=LX1)
+    solvers = {
+        "modal-rk4": RK4Solver(st, pan, CompatibilityContact(), **common),
+        "modal-newmark": NewmarkSolver(st, pan, CompatibilityContact(), **common),
+        "direct-newmark": NewmarkSolver(
+            fe_structure(cat, cfg.damping), pan, CompatibilityContact(), **common
+        ),
+    }
     runs = {}
-    for solver in ("modal-rk4", "modal-newmark", "direct-newmark"):
-        cfg = pantodyn.load_config("en50318-2002", [*LINE, f"simulation.solver='{solver}'"])
-        runs[solver] = simulate(cfg)
+    for name, sol in solvers.items():
+        rec = []
+        sol.run(observer=lambda s, rec=rec: rec.append((s.t, s.force, s.in_contact)))
+        t, f, contact = np.array(rec).T
+        assert contact.all() and sol.counters["contact_losses"] == 0
+        runs[name] = (sol, t, f)
     return runs
 
 
+def _filtered(t, f):
+    x = LX0 + SPEED * t
+    w = (x >= WINDOW[0]) & (x <= WINDOW[1])
+    return lowpass(t, f, 20.0, 4)[w]
+
+
 def test_small_line_needs_substeps_and_agrees_with_newmark(line_runs):
-    rk4 = line_runs["modal-rk4"]
-    ss = rk4.solver_settings
-    # the basis' stable step is below dt: the run needs (and records) sub-steps
-    assert ss["rk4_stable_step_s"] < 1e-4
-    assert ss["rk4_substeps"] == int(np.ceil(1e-4 / (RK4_SAFETY * ss["rk4_stable_step_s"])))
-    assert ss["rk4_substeps"] >= 2
-    assert rk4.counters["contact_losses"] == 0
-    f_rk4 = _filtered(rk4)
-    scale = np.max(np.abs(f_rk4))
-    diff_modal = np.max(np.abs(f_rk4 - _filtered(line_runs["modal-newmark"]))) / scale
-    diff_direct = np.max(np.abs(f_rk4 - _filtered(line_runs["direct-newmark"]))) / scale
-    # the tolerance of test_dynamics_direct_vs_modal.py (RK4 against Newmark at 0.1 ms, filtered
-    # at 20 Hz, largest difference over the largest force): 5e-5, Newmark's own time-step
-    # error there. Against modal-newmark the model is the same (the same basis); against
-    # direct-newmark the basis' truncation adds to it
-    assert diff_modal < 5e-5, diff_modal
-    assert diff_direct < 5e-5, diff_direct
+    sol, t, f = line_runs["modal-rk4"]
+    # the basis' stable step is below dt (19.6 us, the overdamped top vectors'): the run needs
+    # sub-steps, 6 (measured; the old undamped check would have allowed 72 us)
+    assert sol.stable_step < LINE_DT
+    assert sol.substeps == int(np.ceil(LINE_DT / (RK4_SAFETY * sol.stable_step))) == 6
+    g = _filtered(t, f)
+    scale = np.max(np.abs(g))
+    g_modal = _filtered(*line_runs["modal-newmark"][1:])
+    g_direct = _filtered(*line_runs["direct-newmark"][1:])
+
+    def diff(a, b):
+        return float(np.max(np.abs(a - b)) / scale)
+
+    d_modal, d_direct, d_basis = diff(g, g_modal), diff(g, g_direct), diff(g_modal, g_direct)
+    # against modal-newmark (the same basis: the same semi-discrete model) the tolerance of
+    # test_dynamics_direct_vs_modal.py for RK4 against Newmark at 0.1 ms (filtered at 20 Hz,
+    # largest difference over the largest force): 5e-5, Newmark's own time-step error there.
+    # Measured 3.6e-5
+    assert d_modal < 5e-5, (d_modal, d_direct, d_basis)
+    # against direct-newmark the basis' truncation comes in: modal-newmark differs from it by
+    # d_basis = 1.05e-3 and RK4 by 1.09e-3 (the triangle inequality allows d_basis + d_modal,
+    # so RK4 adds no more than its 3.6e-5). The bound 2e-3 is for the basis, not RK4: the
+    # default basis' stated accuracy (statistics within 0.5 % of direct-newmark, the preset's
+    # modal.max_freq source) is a larger budget than its measured 1.05e-3 here
+    assert d_direct < 2e-3, (d_modal, d_direct, d_basis)
