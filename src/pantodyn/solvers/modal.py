@@ -325,7 +325,7 @@ class RK4Solver(Solver):
         else:
             n = int(substeps)
             if n < 1 or self.dt / n > self.stable_step:
-                need = int(np.ceil(self.dt / self.stable_step - 1e-9))
+                need = int(np.ceil(self.dt / self.stable_step))
                 raise SimulationError(
                     f"simulation.rk4_substeps = {substeps} is too few for RK4 at "
                     f"simulation.time_step = {self.dt:g} s on this basis: its stable step is "
