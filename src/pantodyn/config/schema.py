@@ -430,7 +430,7 @@ class Modal(_Section):
     """The modal basis of the 'modal-rk4' and 'modal-newmark' solvers."""
 
     max_freq: float = Field(
-        150.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
+        400.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
     )
     correction: Literal["none", "droppers", "droppers+contact"] = Field(
         "droppers+contact",
