@@ -205,7 +205,8 @@ DENSE_FRACTION = 0.1
 #: (:func:`_sliced_eigenpairs`), whose cost grows only linearly with the modes wanted
 ARPACK_MAX = 1000
 #: the largest basis computed, in entries (free DOFs x modes): 1.2 GB per copy of the basis in
-#: float64; the EN 50318 line at h = 0.125 m and 150 Hz needs 17 600 x ~2300 = 4e7
+#: float64; the EN 50318 line at h = 0.125 m needs 17 600 x ~2300 = 4e7 at 150 Hz; the default
+#: modal basis (400 Hz, with its corrections 5541 vectors) is 9.8e7 and peaked at 6.5 GB
 MAX_BASIS_ENTRIES = 150_000_000
 #: eigenpairs asked of each shift-invert ARPACK run when slicing the spectrum
 SLICE_MODES = 200
