@@ -305,8 +305,9 @@ def test_shorter_steps_use_fewer_substeps():
 
 # EN 50318 cut to two spans at the default numerics' mesh (0.125 m elements; the small line of
 # test_dynamics_direct_vs_modal.py, finer), the preset's pantograph and Rayleigh damping
-# (beta = 1e-4 s) and the default basis: modes below 150 Hz with the dropper and contact
-# corrections (over the run), 718 vectors up to 6.2 kHz. Its top vectors are overdamped
+# (beta = 1e-4 s) and the fourth session's default basis: modes below 150 Hz with the dropper
+# and contact corrections (over the run), 718 vectors up to 6.2 kHz (the default is 400 Hz
+# since; the corrections, which set the top, are the same). Its top vectors are overdamped
 # (zeta ~ 2): the stable step is 19.6 us, so dt = 0.1 ms needs 6 sub-steps (with 0.25 m
 # elements the top is 1.6 kHz and 0.26 ms is stable: no sub-steps). 150 km/h from mid-span 1
 # (level static profile) to x = 57.5 m, no contact loss; Newmark is the solvers' trapezoidal
@@ -373,6 +374,6 @@ def test_small_line_needs_substeps_and_agrees_with_newmark(line_runs):
     # against direct-newmark the basis' truncation comes in: modal-newmark differs from it by
     # d_basis = 1.05e-3 and RK4 by 1.09e-3 (the triangle inequality allows d_basis + d_modal,
     # so RK4 adds no more than its 3.6e-5). The bound 2e-3 is for the basis, not RK4: the
-    # default basis' stated accuracy (statistics within 0.5 % of direct-newmark, the preset's
-    # modal.max_freq source) is a larger budget than its measured 1.05e-3 here
+    # 150 Hz basis' accuracy (statistics within 0.5 % of direct-newmark at h = 0.5 m, the
+    # fourth session's modal.max_freq source) is a larger budget than its measured 1.05e-3 here
     assert d_direct < 2e-3, (d_modal, d_direct, d_basis)
