@@ -24,24 +24,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pantodyn.config.schema import Damping, Pantograph, Wire
+from pantodyn.config.schema import Pantograph
 from pantodyn.contact import CompatibilityContact
 from pantodyn.fem.model import single_wire
 from pantodyn.fem.modes import compute_modes
 from pantodyn.pantograph import lumped_pantograph
 from pantodyn.solvers.base import State
-from pantodyn.solvers.modal import RK4Solver, modal_basis
+from pantodyn.solvers.modal import RK4Solver
 from pantodyn.solvers.newmark import NewmarkSolver
-from pantodyn.solvers.structure import fe_structure, modal_structure
+from pantodyn.solvers.structure import fe_structure
 
-WIRE = Wire(tension=20000.0, linear_mass=1.35, bending_stiffness=195.0)
-LENGTH, ELEMENT = 10.0, 0.5  # first mode 6.09 Hz, second 12.2 Hz
-X0 = 3.3  # inside an element: the head's shape-function weights are all non-trivial
+from .one_mode import CREEP, ELEMENT, LENGTH, WIRE, X0, one_mode
+
 DURATION = 0.5
 TIME_STEPS = (4e-3, 2e-3, 1e-3, 5e-4)  # omega_1*dt = 0.153 ... 0.019
-#: a tiny speed: the run is at rest for all purposes (the head moves by 5e-10 m in 0.5 s;
-#: the convective terms are ~1e-9 relative), but Solver needs v > 0 to define its run
-CREEP = 2.0**-30
 
 # pantograph: one mass on a spring and a dashpot to the car, uplift F0 on it
 M0, K0, C0, F0 = 2.0, 800.0, 8.0, 100.0  # omega_p = 20 rad/s, zeta_p = 0.1
@@ -64,14 +60,6 @@ def _step_response(t, mass, damping, stiffness, force):
     omega = np.sqrt(stiffness / mass)
     zeta = damping / (2 * np.sqrt(stiffness * mass))
     return force / stiffness * (1.0 - _damped_free(t, omega, zeta, 1.0))
-
-
-def _one_mode(alpha):
-    cat, _ = single_wire(LENGTH, WIRE, ELEMENT)
-    basis, omega = modal_basis(cat, max_freq=8.0)
-    assert basis.shape[1] == 1
-    st = modal_structure(cat, basis, Damping(kind="rayleigh", alpha=alpha, beta=0.0))
-    return st, float(omega[0])
 
 
 def _solver(kind, st, dt, **kw):
@@ -134,8 +122,8 @@ ORDER_TOL = 0.15
 @pytest.mark.parametrize("zeta", [0.0, 0.05], ids=["undamped", "damped"])
 def test_free_flight_structure_and_forced_pantograph(kind, zeta):
     """One-mode wire (free vibration, damped or not) and the pantograph's step response."""
-    st0, omega = _one_mode(0.0)
-    st, _ = _one_mode(2 * zeta * omega)  # mass-proportional: c = 2 zeta omega on the mode
+    st0, omega = one_mode(0.0)
+    st, _ = one_mode(2 * zeta * omega)  # mass-proportional: c = 2 zeta omega on the mode
     assert st.C[0, 0] == pytest.approx(2 * zeta * omega, rel=1e-12, abs=1e-14)
     err_s, err_y = [], []
     for dt in TIME_STEPS:
@@ -175,7 +163,7 @@ def test_newmark_fe_structure_first_eigenvector():
 
 def test_newmark_gamma_above_half_is_first_order():
     """Newmark with gamma > 1/2 is first-order accurate (Hughes 2000, sec. 9.1)."""
-    st, omega = _one_mode(0.0)
+    st, omega = one_mode(0.0)
     errors = []
     for dt in TIME_STEPS:
         sol = _solver("newmark", st, dt, gamma=0.6, beta=0.3025)  # beta = (gamma + 1/2)^2 / 4
@@ -186,10 +174,10 @@ def test_newmark_gamma_above_half_is_first_order():
 
 
 @pytest.mark.parametrize("kind", ["rk4", "newmark"])
-def test_in_contact_head_on_one_mode(kind):
+def test_in_contact_head_onone_mode(kind):
     """Head held on the one-mode wire (at rest): an exact SDOF through the contact law."""
     zeta = 0.02
-    st, omega = _one_mode(2 * zeta * _one_mode(0.0)[1])
+    st, omega = one_mode(2 * zeta * one_mode(0.0)[1])
     phi = float(st.contact_vectors(X0)[0][0])
     m_eff = 1.0 + M0 * phi**2
     c_eff = st.C[0, 0] + C0 * phi**2

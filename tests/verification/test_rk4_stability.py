@@ -22,9 +22,8 @@ import pytest
 
 import pantodyn
 from pantodyn.analysis import lowpass
-from pantodyn.config.schema import Damping, Pantograph, Wire
+from pantodyn.config.schema import Pantograph
 from pantodyn.contact import CompatibilityContact
-from pantodyn.fem.model import single_wire
 from pantodyn.pantograph import lumped_pantograph
 from pantodyn.solvers import modal
 from pantodyn.solvers.base import SimulationError, State
@@ -42,6 +41,8 @@ from pantodyn.solvers.modal import (
 )
 from pantodyn.solvers.newmark import NewmarkSolver
 from pantodyn.solvers.structure import fe_structure, modal_structure
+
+from .one_mode import CREEP, X0, one_mode
 
 
 def _q_coefficients(c: float) -> list[float]:
@@ -167,21 +168,8 @@ def test_dense_damping_matrices():
 
 # -- one overdamped mode ---------------------------------------------------------------------
 
-WIRE = Wire(tension=20000.0, linear_mass=1.35, bending_stiffness=195.0)
-LENGTH, ELEMENT = 10.0, 0.5
-X0 = 3.3
-CREEP = 2.0**-30  # at rest for all purposes (as in test_dynamics_integrators.py)
 DT = 0.026  # omega_1 * DT = 1.0: the undamped check (< 2.83) passes
 M0, K0, C0, F0 = 2.0, 800.0, 8.0, 100.0  # the pantograph: 20 rad/s, zeta 0.1
-
-
-def _one_mode(c):
-    """A single pinned wire's first mode (38.3 rad/s), with modal damping c = alpha [1/s]."""
-    cat, _ = single_wire(LENGTH, WIRE, ELEMENT)
-    basis, omega = modal_basis(cat, max_freq=8.0)
-    assert basis.shape[1] == 1
-    st = modal_structure(cat, basis, Damping(kind="rayleigh", alpha=c, beta=0.0))
-    return st, float(omega[0])
 
 
 def _solver(st, substeps="auto", dt=DT, duration=1.0):
@@ -237,7 +225,7 @@ C_OVER = 163.0  # [1/s] zeta = 2.13, |lambda_fast| DT = 4.0 > 2.785
 
 
 def test_overdamped_mode_blows_up_without_substeps_and_is_exact_with_them():
-    st, omega = _one_mode(C_OVER)
+    st, omega = one_mode(C_OVER)
     lam_fast = 0.5 * (C_OVER + np.sqrt(C_OVER**2 - 4 * omega**2))
     assert omega * DT < RK4_STABILITY  # the old, undamped check: passes
     assert lam_fast * DT == pytest.approx(4.0, abs=0.02)  # beyond the real-axis limit
@@ -275,7 +263,7 @@ def test_substeps_converge_at_fourth_order():
     16, where z = -0.5 is not yet asymptotic, so 8 is left out). As in
     test_dynamics_integrators.py, +-0.15 on the fitted order (measured 4.09) allows for the
     curvature of log(error) at the coarsest and is far from the neighbouring orders."""
-    st, omega = _one_mode(C_OVER)
+    st, omega = one_mode(C_OVER)
     counts = (16, 32, 64, 128)
     errors = []
     for n in counts:
@@ -291,7 +279,7 @@ def test_shorter_steps_use_fewer_substeps():
     """Event location calls _step with a part of the time step: it is cut into sub-steps no
     longer than DT / substeps, so a step of DT in two parts is the same sequence of RK4
     sub-steps as the full one when the parts are whole sub-steps (to round-off: 1e-13)."""
-    st, _ = _one_mode(C_OVER)
+    st, _ = one_mode(C_OVER)
     sol = _solver(st, substeps=4)
     assert [sol._substeps(f * DT) for f in (1.0, 0.75, 0.5, 0.3, 0.01)] == [4, 3, 2, 2, 1]
     a = sol._step(_start(sol), DT, False)
