@@ -151,6 +151,13 @@ def _dense(A) -> np.ndarray:
     return A.toarray() if hasattr(A, "toarray") else np.asarray(A, dtype=float)
 
 
+def _diagonal(A: np.ndarray) -> np.ndarray | None:
+    """The diagonal of a square array if every entry off it is zero, else None (counting the
+    nonzeros: no m x m temporary, which for the default basis of the full line is 245 MB)."""
+    d = np.diag(A)
+    return d.copy() if np.count_nonzero(A) == np.count_nonzero(d) else None
+
+
 #: the smallest of :func:`rk4_ray_limit` over the left half-plane (at cos(theta) = -0.35,
 #: 2.61559; rounded down): RK4 is stable for every |lambda h| below it with Re(lambda) <= 0
 RK4_RAY_MIN = 2.6155
@@ -182,12 +189,8 @@ def rk4_stable_step_matrices(M, C, K) -> float:
       too large.
     """
     M, C, K = _dense(M), _dense(C), _dense(K)
-    m, c, k = np.diag(M), np.diag(C), np.diag(K)
-    if (
-        np.array_equal(M, np.diag(m))
-        and np.array_equal(C, np.diag(c))
-        and np.array_equal(K, np.diag(k))
-    ):
+    m, c, k = _diagonal(M), _diagonal(C), _diagonal(K)
+    if m is not None and c is not None and k is not None:
         return rk4_stable_step(np.sqrt(np.maximum(k / m, 0.0)), c / m)
     w2, X = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
     w = np.sqrt(np.maximum(w2, 0.0))
@@ -292,8 +295,8 @@ def _compute_modal_basis(cat: Catenary, max_freq: float, correction: str, window
 def _diagonal_or_dense(C, K):
     """(qd, q) -> C qd + K q, with vectors where C and K are diagonal (a modal basis)."""
     C, K = np.asarray(C), np.asarray(K)
-    if np.array_equal(C, np.diag(np.diag(C))) and np.array_equal(K, np.diag(np.diag(K))):
-        c, k = np.diag(C).copy(), np.diag(K).copy()
+    c, k = _diagonal(C), _diagonal(K)
+    if c is not None and k is not None:
         return lambda qd, q: c * qd + k * q
     return lambda qd, q: C @ qd + K @ q
 
