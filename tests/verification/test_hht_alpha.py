@@ -28,6 +28,7 @@ from pantodyn.solvers.newmark import NewmarkSolver
 from . import test_dynamics_energy as energy
 from . import test_dynamics_integrators as sdof
 from . import test_dynamics_mass_contact as held
+from .one_mode import one_mode
 
 ALPHAS = (-0.05, -0.3)
 
@@ -85,8 +86,8 @@ HHT_ORDER_BAND = (1.9, 2.1)
 def test_hht_free_flight_is_second_order(alpha, zeta):
     """One-mode wire (free vibration) and the pantograph's step response, as the Newmark test
     of test_dynamics_integrators.py, with HHT-alpha."""
-    omega = sdof._one_mode(0.0)[1]
-    st, _ = sdof._one_mode(2 * zeta * omega)
+    omega = one_mode(0.0)[1]
+    st, _ = one_mode(2 * zeta * omega)
     err_s, err_y = [], []
     for dt in sdof.TIME_STEPS:
         t, s, y = sdof._free_flight(sdof._solver("newmark", st, dt, **_hht(alpha)), [1.0])
@@ -108,7 +109,7 @@ def test_hht_in_contact_head_on_one_mode_is_second_order(formulation):
     contact force converge at second order with HHT-alpha through either formulation of the
     constraint (the force is the HHT multiplier lambda_{n+1}, or the head's HHT equation)."""
     zeta, alpha = 0.02, -0.1
-    st, omega = sdof._one_mode(2 * zeta * sdof._one_mode(0.0)[1])
+    st, omega = one_mode(2 * zeta * one_mode(0.0)[1])
     phi = float(st.contact_vectors(sdof.X0)[0][0])
     m_eff = 1.0 + sdof.M0 * phi**2
     c_eff = st.C[0, 0] + sdof.C0 * phi**2
@@ -154,7 +155,7 @@ def test_hht_numerical_damping_matches_the_amplification_matrix(alpha, omega_h):
     squares to the simulated q_n and compared with the eigenvalues of the matrix. Only
     round-off separates them (measured relative differences <= 5e-12 for p, <= 1.3e-13
     for q): 1e-9 leaves a factor 200 over them."""
-    st, omega = sdof._one_mode(0.0)
+    st, omega = one_mode(0.0)
     sol = sdof._solver("newmark", st, omega_h / omega, **_hht(alpha))
     lam = principal_roots(alpha, omega_h)
     ev = np.sort(np.abs(np.linalg.eigvals(amplification_matrix(alpha, omega_h))))
