@@ -8,15 +8,9 @@ Public API::
     result = pantodyn.simulate(cfg, speed_kmh=300)   # -> Result (statistics, to_dataset())
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from .config import ConfigError, ModelConfig, load_config, preset_names
 from .fem import Catenary, StaticsError, build_catenary
-
-try:
-    __version__ = version("pantodyn")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+from .version import __version__
 
 
 def __getattr__(name):

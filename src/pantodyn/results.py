@@ -258,7 +258,7 @@ class Result:
                 {"units": "1", "long_name": "pantograph mass index, 0 = head"},
             ),
         }
-        from . import __version__
+        from .version import __version__
 
         attrs = {
             "title": f"pantodyn result: {self.config.meta.name}",

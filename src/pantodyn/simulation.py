@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
 from .analysis import analysis_window, centred_step_means, lowpass, statistics_from_record
 from .config import ConfigError, ModelConfig, load_config
 from .constants import KMH
@@ -21,6 +20,7 @@ from .results import Result
 from .solvers.base import SimulationError
 from .solvers.registry import SOLVERS, make_solver
 from .solvers.structure import matvec
+from .version import __version__
 
 #: the head must cross an element in at least this many steps: with compatibility contact the
 #: wire's curvature under the head enters the force, and it jumps at every node; at 5 steps per

@@ -12,9 +12,12 @@ go through it.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from ..linkage import PantographFrame, working_position_problem
 
 PositiveFloat = Annotated[float, Field(gt=0)]
 
@@ -255,12 +258,27 @@ class Frame(_Section):
         1.642, description="[m] link (push rod), base pivot to the lever's pin"
     )
 
+    def linkage(self) -> PantographFrame:
+        """The frame's geometry in :mod:`pantodyn.linkage`'s terms (degrees -> radians)."""
+        return PantographFrame(
+            lower_arm=self.lower_arm,
+            upper_arm=self.upper_arm,
+            knuckle_lever=self.knuckle_lever,
+            knuckle_lever_angle=math.radians(self.knuckle_lever_angle_deg),
+            link_base_x=self.link_base_x,
+            link_base_z=self.link_base_z,
+            link_length=self.link_length,
+        )
+
     @model_validator(mode="after")
     def _assembles(self):
-        # imported here: the physics imports the schema, not the other way round at load time
-        from ..pantograph.frame import check_frame
-
-        check_frame(self)
+        # the loop must close at the rising angle and the head rise with it there (pure
+        # geometry, pantodyn.linkage, below the config: no physics is imported)
+        problem = working_position_problem(self.linkage(), math.radians(self.rising_angle_deg))
+        if problem is not None:
+            raise ValueError(
+                f"pantograph.frame.rising_angle_deg = {self.rising_angle_deg:g}: {problem}"
+            )
         return self
 
 

@@ -30,10 +30,11 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
-from .. import __version__, cache
+from .. import cache
 from ..cache import content_key
 from ..fem.model import Catenary
 from ..fem.modes import compute_modes
+from ..version import __version__
 from .base import SimulationError, Solver, State
 from .lowrank import LowRank, woodbury_solve
 from .newmark import structure_solver
