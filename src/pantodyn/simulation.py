@@ -144,7 +144,7 @@ def simulate(
     pan = lumped_pantograph(cfg.pantograph, sim.speed_kmh)
     c = friction_factor(cfg)
     law = (
-        CompatibilityContact(friction=c)
+        CompatibilityContact(friction=c, imposition=cfg.contact.formulation)
         if cfg.contact.law == "compatibility"
         else PenaltyContact(cfg.contact.stiffness, cfg.contact.damping, friction=c)
     )

@@ -82,12 +82,11 @@ def balance_error(st, pan, speed, x0, dt, lagrange=True):
     sol = NewmarkSolver(
         st,
         pan,
-        CompatibilityContact(),
+        CompatibilityContact(imposition="lagrange" if lagrange else "elimination"),
         speed=speed,
         time_step=dt,
         x_start=x0,
         x_end=x0 + speed * DURATION,
-        lagrange=lagrange,
     )
     M, K = st.M, st.K
     Mp, Kp = np.diag(pan.mass), pan.stiffness

@@ -62,12 +62,12 @@ def _step_response(t, mass, damping, stiffness, force):
     return force / stiffness * (1.0 - _damped_free(t, omega, zeta, 1.0))
 
 
-def _solver(kind, st, dt, **kw):
+def _solver(kind, st, dt, imposition="lagrange", **kw):
     cls = RK4Solver if kind == "rk4" else NewmarkSolver
     return cls(
         st,
         _pantograph(),
-        CompatibilityContact(),
+        CompatibilityContact(imposition=imposition),
         speed=CREEP,
         time_step=dt,
         x_start=X0,

@@ -69,12 +69,11 @@ def _run(h, v, dt, lagrange=True, gamma=0.5, **solver_kw):
     sol = NewmarkSolver(
         fe_structure(cat, damp),
         pan,
-        CompatibilityContact(),
+        CompatibilityContact(imposition="lagrange" if lagrange else "elimination"),
         speed=speed,
         time_step=dt,
         x_start=X0,
         x_end=X0 + speed * DURATION,
-        lagrange=lagrange,
         gamma=gamma,
         beta=(gamma + 0.5) ** 2 / 4,
         **solver_kw,  # e.g. integrator="hht-alpha", alpha=... (test_hht_alpha.py)

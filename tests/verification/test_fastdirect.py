@@ -1,4 +1,4 @@
-"""The compiled direct-newmark time loop (solvers.fastmodal on the FE structure) is the Python
+"""The compiled direct-newmark time loop (solvers.compiled on the FE structure) is the Python
 loop, to round-off; its banded Cholesky kernels are LAPACK's.
 
 The run of test_fastmodal.py on the full FE model: the EN 50318 line cut to two spans
@@ -43,8 +43,8 @@ from .compiled_loop_checks import (  # noqa: F401
 )
 
 pytest.importorskip("numba")
-from pantodyn.solvers import fastmodal  # noqa: E402
-from pantodyn.solvers.newmark import _common_band  # noqa: E402
+from pantodyn.linalg.banded import common_band  # noqa: E402
+from pantodyn.solvers.compiled import band  # noqa: E402
 
 BASE = [
     "line.spans=2",
@@ -206,7 +206,7 @@ def _fe_band_matrices():
 
     cfg = pantodyn.load_config("en50318-2002", BASE)
     st = fe_structure(pantodyn.build_catenary(cfg), cfg.damping)
-    abK, abM, abC = _common_band(st.K, st.M, st.C)
+    abK, abM, abC = common_band(st.K, st.M, st.C)
     dt = cfg.simulation.time_step
     beta, gamma = cfg.simulation.newmark_beta, cfg.simulation.newmark_gamma
     return abK + abM / (beta * dt * dt) + gamma / (beta * dt) * abC, (st.K, st.M)
@@ -215,14 +215,14 @@ def _fe_band_matrices():
 @pytest.mark.parametrize(("n", "u"), [(40, 1), (57, 3), (200, 5), (64, 6), (5, 6)])
 def test_banded_cholesky_is_lapacks(n, u):
     ab = _random_band(n, u, seed=n + u)
-    fac = fastmodal.banded_cholesky(ab)
+    fac = band.banded_cholesky(ab)
     ref = sla.cholesky_banded(ab, lower=False)
     # LAPACK's pbtrf and the loops take the same operations in another order
     assert np.max(np.abs(fac[:, : u + 1].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
     assert np.allclose(fac[:, u + 1], 1.0 / ref[u], rtol=50 * EPS, atol=0.0)
     rng = np.random.default_rng(1)
     b = rng.standard_normal(n)
-    x, x_ref = fastmodal.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
+    x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
     assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
 
 
@@ -230,17 +230,17 @@ def test_banded_kernels_on_the_fe_step_matrix():
     ab, (K, M) = _fe_band_matrices()
     u = ab.shape[0] - 1
     assert 1 <= u <= 8
-    fac = fastmodal.banded_cholesky(ab)
+    fac = band.banded_cholesky(ab)
     ref = sla.cholesky_banded(ab, lower=False)
     assert np.max(np.abs(fac[:, : u + 1].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
     b = np.random.default_rng(2).standard_normal(ab.shape[1])
-    x, x_ref = fastmodal.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
+    x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
     # both backward stable: they differ by the matrix' conditioning times EPS at most (measured
     # 4.5e-16 relative: this matrix is well conditioned, a0 M dominating)
     assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
     # the symmetric band product is the sparse one
-    abK = _common_band(K, M, M)[0]
-    y = fastmodal._band_mv(abK, b)
+    abK = common_band(K, M, M)[0]
+    y = band._band_mv(abK, b)
     y_ref = K @ b
     assert np.max(np.abs(y - y_ref)) <= 1e3 * EPS * np.max(np.abs(K).sum(axis=1)) * np.max(
         np.abs(b)
@@ -251,9 +251,9 @@ def test_a_diagonal_band_is_the_elementwise_solve():
     """u = 0 (a diagonal modal matrix): factor and solve are 1/d and b/d to the last bit, as
     the modal loop always computed them."""
     d = np.random.default_rng(3).uniform(1.0, 2.0, 30)
-    fac = fastmodal.banded_cholesky(d[None, :])
+    fac = band.banded_cholesky(d[None, :])
     b = np.random.default_rng(4).standard_normal(30)
-    assert np.array_equal(fastmodal.banded_solve(fac, b), b * (1.0 / d))
-    assert np.array_equal(fastmodal._band_mv(d[None, :], b), d * b)
+    assert np.array_equal(band.banded_solve(fac, b), b * (1.0 / d))
+    assert np.array_equal(band._band_mv(d[None, :], b), d * b)
     A = sp.diags(d).tocsr()
-    assert np.array_equal(A @ b, fastmodal._band_mv(d[None, :], b))
+    assert np.array_equal(A @ b, band._band_mv(d[None, :], b))

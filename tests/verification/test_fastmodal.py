@@ -1,4 +1,4 @@
-"""The compiled modal-newmark time loop (solvers.fastmodal) is the Python loop, to round-off.
+"""The compiled modal-newmark time loop (solvers.compiled) is the Python loop, to round-off.
 
 A run of the EN 50318 line cut to two spans (h = 1 m) at 300 km/h over the whole line, with
 the preset's pantograph and damping: it loses and regains contact (16 times), droppers go
@@ -39,7 +39,7 @@ from .compiled_loop_checks import (  # noqa: F401
 )
 
 pytest.importorskip("numba")
-from pantodyn.solvers.fastmodal import supported  # noqa: E402
+from pantodyn.solvers.compiled.solver import supported  # noqa: E402
 
 BASE = [
     "line.spans=2",
@@ -161,12 +161,13 @@ def test_another_integrator_or_a_non_diagonal_basis_falls_back():
     coupled[0, 1] = coupled[1, 0] = 1e-3
     from pantodyn.contact import CompatibilityContact
 
-    law = CompatibilityContact()
+    law = CompatibilityContact(imposition="lagrange")
+    eliminated = CompatibilityContact(imposition="elimination")
     st = types.SimpleNamespace(kind="modal", M=eye, C=eye, K=eye)
-    assert supported(st, law, True)
-    assert not supported(st, law, False)
-    assert not supported(types.SimpleNamespace(kind="modal", M=eye, C=coupled, K=eye), law, True)
-    assert not supported(types.SimpleNamespace(kind="fe", M=eye, C=eye, K=eye), law, True)
+    assert supported(st, law)
+    assert not supported(st, eliminated)
+    assert not supported(types.SimpleNamespace(kind="modal", M=eye, C=coupled, K=eye), law)
+    assert not supported(types.SimpleNamespace(kind="fe", M=eye, C=eye, K=eye), law)
 
 
 def test_default_basis_agrees_to_the_event_sensitivity():

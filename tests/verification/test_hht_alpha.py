@@ -116,7 +116,7 @@ def test_hht_in_contact_head_on_one_mode_is_second_order(formulation):
     k_eff = omega**2 + sdof.K0 * phi**2
     errors, errors_f = [], []
     for dt in sdof.TIME_STEPS:
-        sol = sdof._solver("newmark", st, dt, lagrange=formulation == "lagrange", **_hht(alpha))
+        sol = sdof._solver("newmark", st, dt, imposition=formulation, **_hht(alpha))
         state = sol.initial_state()
         ts, qs, fs = [0.0], [state.s[0]], [state.force]
         for _ in range(int(round(sdof.DURATION / dt))):
@@ -196,12 +196,11 @@ def test_alpha_zero_reproduces_the_trapezoidal_rule_bit_for_bit(case, lagrange):
         sol = NewmarkSolver(
             st,
             pan,
-            CompatibilityContact(),
+            CompatibilityContact(imposition="lagrange" if lagrange else "elimination"),
             speed=speed,
             time_step=2.0**-11,
             x_start=x0,
             x_end=x0 + speed * energy.DURATION,
-            lagrange=lagrange,
             **kw,
         )
         rec = []
@@ -219,12 +218,11 @@ def _energy_run(case, k, alpha, lagrange=True):
     sol = NewmarkSolver(
         st,
         pan,
-        CompatibilityContact(),
+        CompatibilityContact(imposition="lagrange" if lagrange else "elimination"),
         speed=speed,
         time_step=2.0**-k,
         x_start=x0,
         x_end=x0 + speed * energy.DURATION,
-        lagrange=lagrange,
         **_hht(alpha),
     )
     Mp, Kp = np.diag(pan.mass), pan.stiffness

@@ -1,4 +1,10 @@
-"""What a contact law gives the solvers (one interface, two laws)."""
+"""What a contact law gives the solvers (one interface, two laws, three impositions).
+
+A law says how it is imposed (``imposition``): ``"penalty"`` (a force law: the head is an
+unknown of every step), ``"lagrange"`` (a constraint whose multiplier is the contact force) or
+``"elimination"`` (a constraint that removes the head's unknown, the seed's method). The solvers
+read the law's imposition and terms; they carry no contact-formulation setting of their own.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +16,10 @@ import numpy as np
 from ..pantograph.lumped import LumpedPantograph
 
 if TYPE_CHECKING:
-    from ..solvers.lowrank import LowRank
+    from ..linalg.lowrank import LowRank
+
+#: how a contact law can be imposed
+IMPOSITIONS = ("penalty", "lagrange", "elimination")
 
 
 @dataclass(frozen=True)
@@ -45,6 +54,13 @@ class ContactLaw(Protocol):
     """A contact law: which pantograph DOFs are unknowns, the coupling terms, the force."""
 
     name: str
+    #: one of :data:`IMPOSITIONS`
+    imposition: str
+    #: whether, in contact, the head is held on the wire (a constraint: contact is lost when
+    #: the force would turn negative and regained by an impact); False for a force law
+    constrained: bool
+    #: the share 1 - c of the contact force the head feels (c: vertical friction factor)
+    head_share: float
 
     def pan_dofs(self, pan: LumpedPantograph, in_contact: bool) -> np.ndarray:
         """Indices of the pantograph masses that are unknowns of the solve."""

@@ -28,7 +28,7 @@ from ..pantograph.lumped import LumpedPantograph
 from .base import ContactPoint
 
 if TYPE_CHECKING:
-    from ..solvers.lowrank import LowRank
+    from ..linalg.lowrank import LowRank
 
 
 class CompatibilityContact:
@@ -39,11 +39,22 @@ class CompatibilityContact:
     friction : float — vertical friction factor c [-]: strip friction acts on the head like
         an upward force ``c F_c`` (seed Eqs. 15-20, c = +-mu A/M; 0: no friction), so the head
         feels ``-(1 - c) F_c`` while the wire feels ``+F_c``.
+    imposition : 'lagrange' or 'elimination' — how the Newmark solvers impose the constraint:
+        the contact force as a Lagrange multiplier at acceleration level
+        (:mod:`pantodyn.solvers.lagrange`), or the head eliminated from the unknowns (the
+        null-space method of the module docstring: :meth:`add_terms`). ``modal-rk4`` always
+        eliminates (the seed's method).
     """
 
     name = "compatibility"
+    constrained = True
 
-    def __init__(self, friction: float = 0.0):
+    def __init__(self, friction: float = 0.0, imposition: str = "lagrange"):
+        if imposition not in ("lagrange", "elimination"):
+            raise ValueError(
+                f"contact.formulation = {imposition!r}: allowed 'lagrange', 'elimination'"
+            )
+        self.imposition = imposition
         self.friction = float(friction)
         if not self.friction < 1.0:
             raise ValueError(f"friction factor c = {self.friction:g}: must be < 1")

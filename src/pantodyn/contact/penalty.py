@@ -15,13 +15,15 @@ from ..pantograph.lumped import LumpedPantograph
 from .base import ContactPoint
 
 if TYPE_CHECKING:
-    from ..solvers.lowrank import LowRank
+    from ..linalg.lowrank import LowRank
 
 
 class PenaltyContact:
     """Penalty law with stiffness [N/m] and damping [N*s/m]."""
 
     name = "penalty"
+    imposition = "penalty"
+    constrained = False
 
     def __init__(self, stiffness: float, damping: float = 0.0, friction: float = 0.0):
         self.stiffness = float(stiffness)

@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..contact.base import ContactPoint
-from ..contact.compatibility import CompatibilityContact, impact_impulse
+from ..contact.compatibility import impact_impulse
 from ..pantograph.lumped import LumpedPantograph
 from .structure import Structure, matvec
 
@@ -93,7 +93,8 @@ class Solver:
         #: [N*s] integral of the contact force, by the trapezoidal rule over every piece a step
         #: is cut into (events, node crossings): the momentum the wire received, impulses apart
         self.force_integral = 0.0
-        self._compat = isinstance(contact, CompatibilityContact)
+        #: the head held on the wire in contact (compatibility), not a force law (penalty)
+        self._constrained = bool(contact.constrained)
         # the dropper rows, read in the time loop whenever droppers are slack: (columns,
         # values) per dropper, two entries for the FE structure, dense for a modal one
         B = structure.B
@@ -179,7 +180,7 @@ class Solver:
             in_contact=True,
             slack=self.dropper_slack(zeros),
         )
-        if self._compat:
+        if self._constrained:
             state.yd[0] = self.v * cp.zs1
         return self._accelerations(state, True)
 
@@ -244,7 +245,7 @@ class Solver:
         newtons of mean contact force at 300 km/h.
         """
         t_end = state.t + h
-        if not self._compat:
+        if not self._constrained:
             return self._piece(state, self._step(state, h, state.in_contact))
         for tb, element, at_node in self.pieces(state.t, t_end):
             state = self._advance_to(state, tb, element)
@@ -310,7 +311,7 @@ class Solver:
             self.counters["max_slack_droppers"] = max(
                 self.counters["max_slack_droppers"], int(state.slack.sum())
             )
-            if self._compat and state.in_contact:
+            if self._constrained and state.in_contact:
                 self.max_constraint_error = max(self.max_constraint_error, abs(self.gap(state)))
             self._check(state, scale)
             if observer is not None:

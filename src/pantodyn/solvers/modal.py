@@ -34,10 +34,10 @@ from .. import cache
 from ..cache import content_key
 from ..fem.model import Catenary
 from ..fem.modes import compute_modes
+from ..linalg.banded import structure_solver
+from ..linalg.lowrank import LowRank, woodbury_solve
 from ..version import __version__
 from .base import SimulationError, Solver, State
-from .lowrank import LowRank, woodbury_solve
-from .newmark import structure_solver
 
 #: stability limit of classical RK4 on the imaginary axis, |lambda dt| < 2*sqrt(2)
 RK4_STABILITY = 2.0 * np.sqrt(2.0)

@@ -35,21 +35,21 @@ SOLVERS = {
 
 def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
     """Whether ``modal-newmark`` or ``direct-newmark`` runs the compiled time loop
-    (solvers.fastmodal): asked for (``simulation.compiled``), Newmark's or HHT-alpha's
-    integrator, compatibility contact by a Lagrange multiplier, exactly diagonal modal
-    matrices or the banded FE ones, and numba importable."""
+    (solvers.compiled): asked for (``simulation.compiled``), Newmark's or HHT-alpha's
+    integrator, a contact law imposed by a Lagrange multiplier (``contact.imposition``),
+    exactly diagonal modal matrices or the banded FE ones, and numba importable."""
     sim = cfg.simulation
     if not getattr(sim, "compiled", True):
         return False
     if getattr(sim, "integrator", "newmark") not in ("newmark", "hht-alpha"):
         return False
-    if cfg.contact.law != "compatibility" or cfg.contact.formulation != "lagrange":
+    if getattr(contact, "imposition", None) != "lagrange":
         return False
     try:
-        from .fastmodal import supported
+        from .compiled.solver import supported
     except ImportError:  # pragma: no cover - numba missing: the Python loop
         return False
-    return supported(structure, contact, True)
+    return supported(structure, contact)
 
 
 def make_solver(
@@ -78,17 +78,10 @@ def make_solver(
         st = fe_structure(cat, cfg.damping)
         engine = NewmarkSolver
         if compiled_loop(cfg, st, contact):
-            from .fastmodal import FastNewmarkSolver
+            from .compiled.solver import FastNewmarkSolver
 
             engine = FastNewmarkSolver
-        return engine(
-            st,
-            pan,
-            contact,
-            lagrange=cfg.contact.formulation == "lagrange",
-            **integrator,
-            **common,
-        )
+        return engine(st, pan, contact, **integrator, **common)
     if name in ("modal-rk4", "modal-newmark"):
         basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
@@ -98,20 +91,12 @@ def make_solver(
             # the same integrator and contact treatment as direct-newmark: with the full basis
             # it is the direct solver in other coordinates (tests/verification); compiled
             # where the case allows it (the same results to round-off)
-            lagrange = cfg.contact.formulation == "lagrange"
             engine = NewmarkSolver
             if compiled_loop(cfg, st, contact):
-                from .fastmodal import FastNewmarkSolver
+                from .compiled.solver import FastNewmarkSolver
 
                 engine = FastNewmarkSolver
-            solver = engine(
-                st,
-                pan,
-                contact,
-                lagrange=lagrange,
-                **integrator,
-                **common,
-            )
+            solver = engine(st, pan, contact, **integrator, **common)
         solver.basis_size = basis.shape[1]
         return solver
     raise ValueError(f"simulation.solver = {name!r}: allowed {', '.join(SOLVERS)}")

@@ -1,0 +1,44 @@
+r"""The Newmark (and HHT-alpha) time loop compiled with numba: the fast path of
+``modal-newmark`` and ``direct-newmark``.
+
+For compatibility contact imposed by a Lagrange multiplier, the Python loop of
+:class:`~pantodyn.solvers.newmark.NewmarkSolver` (with :class:`~pantodyn.solvers.base.Solver`'s
+``run`` / ``advance`` / ``_advance_to``) spends much of its time in the interpreter: some forty
+numpy calls per step and the orchestration around them. The kernels of this package are the
+same algorithm, operation by operation, written for numba, on either structure:
+
+- a mass-normalised modal one (M, C, K exactly diagonal; dense dropper and support rows, the
+  contact wire read through the basis rows), ~1000-2300 coordinates;
+- the FE one (M, C, K sparse, symmetric, banded in the node-by-node DOF order: a band of 5-6),
+  ~4500 DOFs on the EN 50318 line.
+
+Both paths share every kernel; only the structure's arrays differ. The modules, bottom up:
+
+- :mod:`.layout` — the indices of the model tuple, the work arrays and the parameters, the
+  counters and the error codes;
+- :mod:`.band` — the structure's linear algebra: band products, banded Cholesky and solve (a
+  band of 0 is the modal path's elementwise algebra, to the last bit), CSR and dense rows;
+- :mod:`.wire` — the contact wire under the head (Hermite functions on the element's basis rows
+  or free DOFs) and A^-1 n from cached unit-vector solutions;
+- :mod:`.droppers` — the slack droppers: which are slack, their preload change, the Woodbury
+  pieces of their rank-one stiffness terms;
+- :mod:`.integrator` — Newmark's coefficients, the step's factorisation, HHT-alpha's
+  previous-step forces;
+- :mod:`.contact_step` — the constrained step in contact (the multiplier, the active set, the
+  projection) and the consistent accelerations in contact;
+- :mod:`.free_step` — the step and the accelerations in free flight;
+- :mod:`.loop` — the time loop: steps cut at mesh nodes, contact loss and regain located in
+  the step, the checks and the record (:func:`~.loop.run_chunk`);
+- :mod:`.solver` — :class:`~.solver.FastNewmarkSolver`, which packs the arrays, calls the loop
+  in chunks and raises the Python path's errors.
+
+A state is a tuple ``(t, force, in_contact, s, sd, sdd, y, yd, ydd, slack)`` of fresh arrays,
+as the Python ``State``. The results equal the Python path's to round-off (the same
+operations; sums and products in another order: vectorised reductions, band against CSR
+products, loops against LAPACK's substitutions).
+
+numba caches every kernel beside its module (``cache=True``) and invalidates a kernel's cache
+when *its own* file changes, not when a kernel it calls (inlined, from another module) does:
+after editing a kernel module, delete ``solvers/compiled/__pycache__`` (or the folder named by
+``NUMBA_CACHE_DIR``) so that its callers are compiled afresh.
+"""

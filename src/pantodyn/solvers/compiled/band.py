@@ -1,0 +1,194 @@
+"""The structure's linear algebra, diagonal (modal) or sparse banded (FE), for numba.
+
+M, C, K are held in LAPACK's upper band form (a modal matrix is a band of width 0): products
+by :func:`_band_mv`, the banded Cholesky factorisation :func:`banded_cholesky` and solve
+:func:`banded_solve` (for a band of 0 the elementwise product with the inverse diagonal, to
+the last bit what the modal loop always did); row operators (droppers, supports) dense (modal,
+one BLAS product) or CSR (FE); and the small vector helpers of the loop. Shapes: n the
+structure's coordinates, u the band's half width.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .layout import _ABC, _ABK, _ABM
+
+#: reductions may be reordered (vectorised): sums and dot products differ from BLAS' only in
+#: round-off; nothing else is relaxed (NaN and inf propagate as without it)
+_REDUCE = {"reassoc"}
+
+
+@numba.njit(cache=True, fastmath=_REDUCE)
+def _dot(a, b):
+    """a . b for 1-D arrays, vectorised."""
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += a[i] * b[i]
+    return acc
+
+
+@numba.njit(cache=True, fastmath=_REDUCE)
+def _is_finite(a):
+    """Whether the sum of a is finite (a non-finite entry makes it so: Solver._check)."""
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += a[i]
+    return np.isfinite(acc)
+
+
+@numba.njit(cache=True)
+def _small_mv(A, x):
+    """A @ x for the pantograph's few DOFs (a loop: BLAS' call costs more than the sum)."""
+    n = A.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(x.shape[0]):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+    return out
+
+
+@numba.njit(cache=True)
+def _csr_mv(indptr, indices, data, x):
+    """A @ x for A in CSR form."""
+    n = indptr.shape[0] - 1
+    out = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            acc += data[k] * x[indices[k]]
+        out[i] = acc
+    return out
+
+
+@numba.njit(cache=True)
+def _band_mv(ab, x):
+    """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),
+    diagonal by diagonal: 2u + 1 vectorised passes, each a fixed-length loop (the zeros
+    inside the FE band cost less than a CSR loop's branches). For u = 0 (a diagonal modal
+    matrix) it is the elementwise product, to the last bit."""
+    u = ab.shape[0] - 1
+    n = ab.shape[1]
+    d0 = ab[u]
+    y = np.empty(n)
+    for j in range(n):
+        y[j] = d0[j] * x[j]
+    for d in range(1, u + 1):
+        # the d-th super- and subdiagonal: a[j] = A[j, j + d] = A[j + d, j]; on views, the
+        # loops vectorise (no index arithmetic inside)
+        a = ab[u - d][d:]
+        m = n - d
+        x_lo, x_hi, y_lo, y_hi = x[:m], x[d:], y[:m], y[d:]
+        for j in range(m):
+            y_hi[j] += a[j] * x_lo[j]
+        for j in range(m):
+            y_lo[j] += a[j] * x_hi[j]
+    return y
+
+
+@numba.njit(cache=True)
+def _mv_M(M, x):
+    return _band_mv(M[_ABM], x)
+
+
+@numba.njit(cache=True)
+def _mv_C(M, x):
+    return _band_mv(M[_ABC], x)
+
+
+@numba.njit(cache=True)
+def _mv_K(M, x):
+    return _band_mv(M[_ABK], x)
+
+
+@numba.njit(cache=True)
+def _rows_times(dense, indptr, indices, data, x):
+    """A @ x for a row operator given dense (modal: ``dense`` (k, m), one BLAS call; no CSR
+    form, ``indptr`` empty) or in CSR form (FE)."""
+    if indptr.shape[0] == 0:
+        return np.dot(dense, x)
+    return _csr_mv(indptr, indices, data, x)
+
+
+@numba.njit(cache=True)
+def banded_cholesky(ab):
+    """Cholesky factor of a symmetric positive definite matrix given in LAPACK's upper band
+    form (LAPACK's pbtrf, unblocked: the band is a few DOFs wide).
+
+    Parameters
+    ----------
+    ab : (u + 1, n) — ``ab[u + i - j, j] = A[i, j]`` for ``max(0, j - u) <= i <= j``
+
+    Returns
+    -------
+    fac : (n, u + 2) — A = U^T U with U's column j in row j, ``fac[j, u + i - j] = U[i, j]``
+        (``scipy.linalg.cholesky_banded(ab, lower=False)`` transposed: a column of U, which
+        both substitutions read, is contiguous), and ``fac[j, u + 1] = 1 / U[j, j]``. For
+        u = 0 (a diagonal matrix) ``fac[:, 1]`` is 1 / A itself, so that the solve is the
+        elementwise product the modal path always did. A non-positive pivot gives NaN (the
+        solution is then non-finite, which the loop reports).
+    """
+    u = ab.shape[0] - 1
+    n = ab.shape[1]
+    fac = np.zeros((n, u + 2))
+    if u == 0:
+        for j in range(n):
+            fac[j, 0] = np.sqrt(ab[0, j]) if ab[0, j] > 0.0 else np.nan
+            fac[j, 1] = 1.0 / ab[0, j]
+        return fac
+    for j in range(n):
+        k0 = max(0, j - u)
+        for i in range(k0, j + 1):
+            acc = ab[u + i - j, j]
+            for k in range(max(k0, i - u), i):
+                acc -= fac[i, u + k - i] * fac[j, u + k - j]
+            if i < j:
+                fac[j, u + i - j] = acc * fac[i, u + 1]
+            else:
+                d = np.sqrt(acc) if acc > 0.0 else np.nan
+                fac[j, u] = d
+                fac[j, u + 1] = 1.0 / d
+    return fac
+
+
+@numba.njit(cache=True)
+def banded_solve(fac, b):
+    """A^-1 b with A's factor from :func:`banded_cholesky` (LAPACK's pbtrs): U^T z = b
+    forward, U x = z backward, both reading U by columns; past the first u rows every row
+    has u band entries (fixed-length inner loops on contiguous slices: twice as fast)."""
+    u = fac.shape[1] - 2
+    n = fac.shape[0]
+    x = np.empty(n)
+    if u == 0:
+        for j in range(n):
+            x[j] = b[j] * fac[j, 1]
+        return x
+    top = min(u, n)
+    for j in range(top):
+        acc = b[j]
+        for k in range(j):
+            acc -= fac[j, u + k - j] * x[k]
+        x[j] = acc * fac[j, u + 1]
+    for j in range(top, n):
+        f = fac[j]
+        xs = x[j - u : j]
+        acc = b[j]
+        for k in range(u):
+            acc -= f[k] * xs[k]
+        x[j] = acc * f[u + 1]
+    for j in range(n - 1, top - 1, -1):
+        f = fac[j]
+        xj = x[j] * f[u + 1]
+        x[j] = xj
+        xs = x[j - u : j]
+        for k in range(u):
+            xs[k] -= f[k] * xj
+    for j in range(top - 1, -1, -1):
+        xj = x[j] * fac[j, u + 1]
+        x[j] = xj
+        for k in range(j):
+            x[k] -= fac[j, u + k - j] * xj
+    return x

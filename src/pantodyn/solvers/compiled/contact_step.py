@@ -1,0 +1,234 @@
+"""The constrained step in contact, compiled: compatibility imposed by a Lagrange multiplier
+(:mod:`pantodyn.solvers.lagrange` is the same algorithm in Python, whose docstrings derive it).
+
+:func:`_step_contact` is ``LagrangeCompatibility._step_lagrange``: the multiplier from one
+Schur complement, the slack-dropper active set with the Woodbury update, the projection
+(:func:`_project`); :func:`_acc_contact` the consistent accelerations in contact. HHT-alpha
+(``ipar[_HHT]``): beta and gamma from alpha, the matrix K + a1 C + a0/(1+alpha) M,
+alpha/(1+alpha) r_n of the step's start state on the right and the constraint imposed at
+t_{n+1+alpha}; with Newmark's integrator the HHT branches are not taken.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .band import _dot, _is_finite, _mv_C, _mv_K, _mv_M, _small_mv, banded_solve
+from .droppers import _dropper_slack, _slack_preload, _slack_system
+from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
+from .layout import (
+    _B,
+    _BETA,
+    _DRIFT,
+    _DT,
+    _E0,
+    _FAC_M,
+    _GAMMA,
+    _GP,
+    _HHT,
+    _INVMP,
+    _ITER,
+    _KAP,
+    _KSLACK,
+    _MAXITER,
+    _PC,
+    _PF,
+    _PK,
+    _PM,
+    _SHARE,
+    _UNSETTLED,
+    _V,
+    _WGT,
+    _X0,
+    BLOWUP_SOLVE,
+)
+from .wire import _local_solve, _wire_at
+
+
+@numba.njit(cache=True)
+def _project(n, n1, zs, zs1, v, share, m0, fac_M, W, s, sd, y, yd):
+    """Position and velocity back on the constraint along M^-1 Gc, in place; returns the
+    drift removed [m] (NewmarkSolver._project)."""
+    head = share / m0
+    m = s.shape[0]
+    Minv_n = _local_solve(fac_M, 1, n, W)
+    den = _dot(n, Minv_n) + head
+    g = y[0] - zs - _dot(n, s)
+    c = g / den
+    for i in range(m):
+        s[i] += Minv_n[i] * c
+    y[0] -= g * head / den
+    gd = yd[0] - (v * zs1 + v * _dot(n1, s) + _dot(n, sd))
+    c = gd / den
+    for i in range(m):
+        sd[i] += Minv_n[i] * c
+    yd[0] -= gd * head / den
+    return abs(g)
+
+
+@numba.njit(cache=True)
+def _acc_contact(st, element, M, W, par):
+    """Consistent accelerations in contact (NewmarkSolver._accelerations_lagrange)."""
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    fac_M, pc = M[_FAC_M], M[_PC]
+    pk, pf, invMp, gp = M[_PK], M[_PF], M[_INVMP], M[_GP]
+    B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
+    wval, w = W[3], W[4]
+    v = par[_V]
+    _wire_at(par[_X0] + v * t, element, M, W)
+    n, n1, n2 = w[0], w[1], w[2]
+    zs2 = wval[2]
+    m = s.shape[0]
+    Csd, Ks = _mv_C(M, sd), _mv_K(M, s)
+    rhs_s = np.empty(m)
+    for i in range(m):
+        rhs_s[i] = -Csd[i] - Ks[i]
+    _slack_preload(rhs_s, slack, kslack, e0, B)
+    for i in np.flatnonzero(slack):
+        c = kslack[i] * _dot(B[i], s)
+        Bi = B[i]
+        for j in range(m):
+            rhs_s[j] -= c * Bi[j]
+    rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
+    x0_s, x1_s = banded_solve(fac_M, rhs_s), _local_solve(fac_M, 1, n, W)
+    x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
+    rest = v * v * zs2 + 2.0 * v * _dot(n1, sd) + v * v * _dot(n2, s)
+    ka_x0 = x0_p[0] - _dot(n, x0_s)
+    ka_x1 = x1_p[0] - _dot(n, x1_s)
+    lam = (rest - ka_x0) / ka_x1
+    sdd_new = np.empty(m)
+    for i in range(m):
+        sdd_new[i] = x0_s[i] + lam * x1_s[i]
+    return (t, lam, True, s, sd, sdd_new, y, yd, x0_p + lam * x1_p, slack)
+
+
+@numba.njit(cache=True)
+def _step_contact(st, h, element, M, W, par, ipar):
+    """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
+    slack-dropper active set (Woodbury), the projection.
+
+    HHT-alpha (``ipar[_HHT]``): the step's matrix K + a1 C + a0/(1+alpha) M, the inertia
+    divided by 1 + alpha, alpha/(1+alpha) r_n added to the load (:func:`_hht_forces`, at
+    ``st`` with its contact force and slack set), and the constraint imposed at
+    t_{n+1+alpha}: its time-dependent terms weighted like the forces, those of the start
+    read on this piece's element (NewmarkSolver._step_lagrange's docstring)."""
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    fac_M, pm, pc, pf = M[_FAC_M], M[_PM], M[_PC], M[_PF]
+    gp, B, e0, kslack = M[_GP], M[_B], M[_E0], M[_KSLACK]
+    cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
+    v, dt = par[_V], par[_DT]
+    hht = ipar[_HHT] != 0
+    kap, wgt = par[_KAP], par[_WGT]
+    t1 = t + h
+    h = _step_length(h, dt)
+    a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
+    m = s.shape[0]
+    if hht:
+        # the wire at the start (before the end's reading: FE's _local_solve reads the
+        # last reading's free DOFs)
+        _wire_at(par[_X0] + v * t, element, M, W)
+        n0, n10, n20 = w[0].copy(), w[1].copy(), w[2].copy()
+        zs2_0 = wval[2]
+    else:
+        n0 = n10 = n20 = w[0]
+        zs2_0 = 0.0
+    _wire_at(par[_X0] + v * t1, element, M, W)
+    n, n1, n2 = w[0], w[1], w[2]
+    zs, zs1, zs2 = wval[0], wval[1], wval[2]
+    fac, inv_p = _regular_or(h, dt, M, a0 * kap if hht else a0, a1)
+    # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC; the constraint c.Q = d1; x1 along Gc
+    hM_s, hC_s = np.empty(m), np.empty(m)
+    c_s, vn1 = np.empty(m), np.empty(m)
+    m2v, mvv = -2.0 * v, -v * v
+    if hht:
+        # (ka_{n+1} - w ka_n).Q'': ka's wire part -n weighted; kv, kp at t_{n+1} (the
+        # start's are known: g_n below)
+        na = np.empty(m)
+        for i in range(m):
+            na[i] = n[i] - wgt * n0[i]
+        for i in range(m):
+            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+            vn1[i] = m2v * n1[i]
+            c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
+        # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
+        # into the C product
+        r_s, r_p = _hht_forces(st, n0, M, par)
+        vC = np.empty(m)
+        for i in range(m):
+            vC[i] = hC_s[i] + wgt * sd[i]
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, vC)
+        rhs_s = np.empty(m)
+        for i in range(m):
+            rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
+    else:
+        na = n
+        for i in range(m):
+            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+            vn1[i] = m2v * n1[i]
+            c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+        rhs_s = np.empty(m)
+        for i in range(m):
+            rhs_s[i] = MhM[i] + ChC[i]
+    x1_s = _local_solve(fac, 0, n, W) if h == dt else banded_solve(fac, n)
+    hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
+    if hht:
+        rhs_p = pf + kap * (pm * hM_p) + _small_mv(pc, hC_p) + wgt * r_p
+        c_p0 = a0 * kap
+        g_n = m2v * _dot(n10, sd) + mvv * _dot(n20, s) + mvv * zs2_0
+        d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _dot(na, hM_s)) + _dot(vn1, hC_s)
+    else:
+        rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+        c_p0 = a0
+        d1 = v * v * zs2 + (hM_p[0] - _dot(n, hM_s)) + _dot(vn1, hC_s)
+    x1_p = _small_mv(inv_p, gp)
+    x0_p = _small_mv(inv_p, rhs_p)
+    cx1 = _dot(c_s, x1_s) + c_p0 * x1_p[0]
+    settled = False
+    lam = 0.0
+    Q_s = x1_s
+    for _ in range(ipar[_MAXITER]):
+        cnt[_ITER] += 1
+        rhs = rhs_s.copy()
+        _slack_preload(rhs, slack, kslack, e0, B)
+        x0_s = banded_solve(fac, rhs)
+        cx0 = _dot(c_s, x0_s) + c_p0 * x0_p[0]
+        Q_s = np.empty(m)
+        if np.any(slack):
+            # Woodbury: x_j -> x_j - Z u_j, u_j = S^-1 W^T x_j
+            Z, Wt, S, S_inv = _slack_system(
+                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
+            )
+            u0 = np.dot(S_inv, np.dot(Wt, x0_s))
+            u1 = np.dot(S_inv, np.dot(Wt, x1_s))
+            cZ = np.dot(Z, c_s)
+            lam = (d1 - (cx0 - np.dot(cZ, u0))) / (cx1 - np.dot(cZ, u1))
+            corr = np.dot(Z.T, u0 + lam * u1)
+            for i in range(m):
+                Q_s[i] = x0_s[i] + lam * x1_s[i] - corr[i]
+        else:
+            lam = (d1 - cx0) / cx1
+            for i in range(m):
+                Q_s[i] = x0_s[i] + lam * x1_s[i]
+        new_slack = _dropper_slack(Q_s, M)
+        if np.array_equal(new_slack, slack):
+            settled = True
+            break
+        slack = new_slack
+    Q_p = x0_p + lam * x1_p
+    if not settled:
+        cnt[_UNSETTLED] += 1
+    if not (_is_finite(Q_s) and _is_finite(Q_p)):
+        err[0], err[1] = BLOWUP_SOLVE, t1
+        return st
+    Qdd_s, Qd_s = np.empty(m), np.empty(m)
+    for i in range(m):
+        Qdd_s[i] = a0 * Q_s[i] - hM_s[i]
+        Qd_s[i] = a1 * Q_s[i] - hC_s[i]
+    Qdd_p, Qd_p = a0 * Q_p - hM_p, a1 * Q_p - hC_p
+    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], fac_M, W, Q_s, Qd_s, Q_p, Qd_p)
+    fst[_DRIFT] = max(fst[_DRIFT], drift)
+    return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

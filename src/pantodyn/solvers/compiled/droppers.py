@@ -1,0 +1,56 @@
+"""Slack droppers in the compiled step: which are slack (static elongation + B s < 0), the
+preload change of the slack ones on the right-hand side, and the Woodbury pieces of their
+rank-one stiffness change k_i B_i^T B_i (k_i = k_t (rho - 1)), the regular step's set cached."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .band import _rows_times, banded_solve
+from .layout import _B, _BJ, _BP, _BV, _E0
+
+
+@numba.njit(cache=True)
+def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, Sc, Sinvc):
+    """The Woodbury pieces of the slack droppers (_BlockSolve.slack_system), one row per
+    dropper: Z (k, m) = A^-1 B_i, Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
+    The last set of the regular step is kept in the cache arrays."""
+    idx = np.flatnonzero(slack)
+    k = idx.size
+    if regular and cache_n[0] == k and np.array_equal(cache_key, slack):
+        return Zc[:k], Wtc[:k], Sc[: k * k].reshape(k, k), Sinvc[: k * k].reshape(k, k)
+    if regular:
+        Z, Wt = Zc[:k], Wtc[:k]
+    else:
+        Z, Wt = np.empty((k, B.shape[1])), np.empty((k, B.shape[1]))
+    for j in range(k):
+        i = idx[j]
+        Z[j] = banded_solve(fac, B[i])
+        Wt[j] = kslack[i] * B[i]
+    S = np.eye(k) + np.dot(Wt, Z.T)
+    S_inv = np.ascontiguousarray(np.linalg.inv(S))
+    if regular:
+        Sc[: k * k] = S.reshape(k * k)
+        Sinvc[: k * k] = S_inv.reshape(k * k)
+        cache_key[:] = slack
+        cache_n[0] = k
+        return Zc[:k], Wtc[:k], Sc[: k * k].reshape(k, k), Sinvc[: k * k].reshape(k, k)
+    return Z, Wt, S, S_inv
+
+
+@numba.njit(cache=True)
+def _dropper_slack(s, M):
+    """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, one
+    BLAS product (n_droppers, m) by m, the largest single cost of a step; FE, sparse."""
+    return (M[_E0] + _rows_times(M[_B], M[_BP], M[_BJ], M[_BV], s)) < 0.0
+
+
+@numba.njit(cache=True)
+def _slack_preload(rhs, slack, kslack, e0, B):
+    """rhs less the slack droppers' preload change sum_i k_i e_i B_i, in place."""
+    for i in np.flatnonzero(slack):
+        c = kslack[i] * e0[i]
+        Bi = B[i]
+        for j in range(rhs.shape[0]):
+            rhs[j] -= c * Bi[j]

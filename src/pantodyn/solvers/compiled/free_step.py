@@ -1,0 +1,134 @@
+"""The step in free flight, compiled (``NewmarkSolver._step`` out of contact): structure and
+pantograph apart, the slack droppers by Woodbury; and the consistent accelerations there."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .band import _dot, _is_finite, _mv_C, _mv_K, _mv_M, _small_mv, banded_solve
+from .droppers import _dropper_slack, _slack_preload, _slack_system
+from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
+from .layout import (
+    _B,
+    _BETA,
+    _DT,
+    _E0,
+    _FAC_M,
+    _GAMMA,
+    _HHT,
+    _INVMP,
+    _ITER,
+    _KAP,
+    _KSLACK,
+    _MAXITER,
+    _PC,
+    _PF,
+    _PK,
+    _PM,
+    _UNSETTLED,
+    _WGT,
+    BLOWUP_SOLVE,
+)
+
+
+@numba.njit(cache=True)
+def _acc_free(st, M):
+    """Consistent accelerations in free flight (NewmarkSolver._accelerations, general path:
+    the slack droppers' stiffness change on the right-hand side, the mass matrix)."""
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    fac_M, pc = M[_FAC_M], M[_PC]
+    pk, pf, invMp, B = M[_PK], M[_PF], M[_INVMP], M[_B]
+    e0, kslack = M[_E0], M[_KSLACK]
+    m = s.shape[0]
+    rhs_s = np.zeros(m)
+    _slack_preload(rhs_s, slack, kslack, e0, B)
+    Csd, Ks = _mv_C(M, sd), _mv_K(M, s)
+    for i in range(m):
+        rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
+    for i in np.flatnonzero(slack):
+        c = _dot(kslack[i] * B[i], s)
+        if c != 0.0:
+            Bi = B[i]
+            for j in range(m):
+                rhs_s[j] -= c * Bi[j]
+    rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
+    sdd_new = banded_solve(fac_M, rhs_s)
+    return (t, 0.0, False, s, sd, sdd_new, y, yd, _small_mv(invMp, rhs_p), slack)
+
+
+@numba.njit(cache=True)
+def _step_free(st, h, M, W, par, ipar):
+    """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
+    contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    pm, pc, pf, B = M[_PM], M[_PC], M[_PF], M[_B]
+    e0, kslack = M[_E0], M[_KSLACK]
+    cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
+    dt, gamma = par[_DT], par[_GAMMA]
+    hht = ipar[_HHT] != 0
+    kap, wgt = par[_KAP], par[_WGT]
+    t1 = t + h
+    h = _step_length(h, dt)
+    a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
+    fac, inv_p = _regular_or(h, dt, M, a0 * kap if hht else a0, a1)
+    m = s.shape[0]
+    hM_s, hC_s = np.empty(m), np.empty(m)
+    for i in range(m):
+        hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+        hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+    hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
+    base = np.empty(m)
+    if hht:
+        # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
+        # state's contact force is 0: no wire term), the structure's C s'_n in the C product
+        r_s, r_p = _hht_forces(st, sd, M, par)
+        vC = np.empty(m)
+        for i in range(m):
+            vC[i] = hC_s[i] + wgt * sd[i]
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, vC)
+        for i in range(m):
+            base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
+        rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
+    else:
+        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+        for i in range(m):
+            base[i] = MhM[i] + ChC[i]
+        rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+    # the pantograph alone: its solution does not depend on the slack set
+    Q_p = _small_mv(inv_p, rhs_p)
+    Qdd_p = a0 * (Q_p - y) - a2 * yd - a3 * ydd
+    Qd_p = yd + h * ((1.0 - gamma) * ydd + gamma * Qdd_p)
+    settled = False
+    Q_s = s
+    for _ in range(ipar[_MAXITER]):
+        cnt[_ITER] += 1
+        R = np.zeros(m)
+        _slack_preload(R, slack, kslack, e0, B)
+        for i in range(m):
+            R[i] += base[i]
+        Q_s = banded_solve(fac, R)
+        if np.any(slack):
+            Z, Wt, S, S_inv = _slack_system(
+                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
+            )
+            corr = np.dot(Z.T, np.linalg.solve(S, np.dot(Wt, Q_s)))
+            for i in range(m):
+                Q_s[i] -= corr[i]
+        new_slack = _dropper_slack(Q_s, M)
+        if np.array_equal(new_slack, slack):
+            settled = True
+            break
+        slack = new_slack
+    if not settled:
+        cnt[_UNSETTLED] += 1
+    if not (_is_finite(Q_s) and _is_finite(Q_p)):
+        err[0], err[1] = BLOWUP_SOLVE, t1
+        return st
+    Qdd_s, Qd_s = np.empty(m), np.empty(m)
+    g1 = 1.0 - gamma
+    for i in range(m):
+        qdd = a0 * (Q_s[i] - s[i]) - a2 * sd[i] - a3 * sdd[i]
+        Qdd_s[i] = qdd
+        Qd_s[i] = sd[i] + h * (g1 * sdd[i] + gamma * qdd)
+    return (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

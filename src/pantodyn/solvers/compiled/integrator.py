@@ -1,0 +1,79 @@
+"""Newmark's and HHT-alpha's pieces of a compiled step: the coefficients a0..a5 for a step
+h, the regular step's length, its factorised base K + a0 M + a1 C (HHT: the inertia divided by
+1 + alpha) and the pantograph block's inverse, and HHT's previous-step forces r_n."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .band import _dot, _mv_K, _small_mv, banded_cholesky
+from .layout import (
+    _ABC,
+    _ABK,
+    _ABM,
+    _B,
+    _E0,
+    _FAC_REG,
+    _INVP_REG,
+    _KSLACK,
+    _PC,
+    _PF,
+    _PK,
+    _PM,
+    _SHARE,
+)
+
+
+@numba.njit(cache=True)
+def _coefficients(h, beta, gamma):
+    """Newmark's a0..a5 for a step h (NewmarkSolver._newmark_coefficients)."""
+    b, g = beta, gamma
+    a0 = 1.0 / (b * h * h)
+    a1 = g / (b * h)
+    a2 = 1.0 / (b * h)
+    a3 = 1.0 / (2 * b) - 1.0
+    a4 = g / b - 1.0
+    a5 = h * (g / (2 * b) - 1.0)
+    return a0, a1, a2, a3, a4, a5
+
+
+@numba.njit(cache=True)
+def _step_length(h, dt):
+    """The regular step dt when h is dt up to round-off, else h (NewmarkSolver._step_length)."""
+    return dt if abs(h - dt) <= 1e-9 * dt else h
+
+
+@numba.njit(cache=True)
+def _regular_or(h, dt, M, a0, a1):
+    """The factorised base K + a0 M + a1 C and the pantograph block's inverse: kept for the
+    regular step, made afresh for the pieces (NewmarkSolver._base)."""
+    if h == dt:
+        return M[_FAC_REG], M[_INVP_REG]
+    pm, pc, pk = M[_PM], M[_PC], M[_PK]
+    fac = banded_cholesky(M[_ABK] + a0 * M[_ABM] + a1 * M[_ABC])
+    A_p = pk + a0 * np.diag(pm) + a1 * pc
+    return fac, np.ascontiguousarray(np.linalg.inv(A_p))
+
+
+@numba.njit(cache=True)
+def _hht_forces(st, n0, M, par):
+    """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
+    K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
+    caller folds into its C product), r_p = C_p y' + K_p y - f_p + (1 - c) F e_0; n0 the
+    contact wire's reader at the state (read only when F != 0)."""
+    _, force, _, s, _, _, y, yd, _, slack = st
+    B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
+    m = s.shape[0]
+    r_s = _mv_K(M, s)
+    for i in np.flatnonzero(slack):
+        c = kslack[i] * (_dot(B[i], s) + e0[i])
+        Bi = B[i]
+        for j in range(m):
+            r_s[j] += c * Bi[j]
+    if force != 0.0:
+        for j in range(m):
+            r_s[j] -= force * n0[j]
+    r_p = _small_mv(M[_PC], yd) + _small_mv(M[_PK], y) - M[_PF]
+    r_p[0] += par[_SHARE] * force
+    return r_s, r_p

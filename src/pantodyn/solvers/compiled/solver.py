@@ -1,0 +1,290 @@
+"""The compiled Newmark solver: :class:`FastNewmarkSolver` packs the structure, pantograph and
+contact into the kernels' arrays, runs :func:`~.loop.run_chunk` in chunks (progress, Ctrl-C
+between them) and raises the Python path's errors; :func:`supported` says when it applies."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...fem.assembly import DOF_PER_NODE, WIRE_OFFSET
+from ...linalg.banded import common_band
+from ..base import SimulationError, State
+from ..newmark import NewmarkSolver
+from .band import banded_cholesky
+from .layout import (
+    _DRIFT,
+    _ERR,
+    _FINT,
+    _IMPULSE,
+    _UNIT_SLOTS,
+    BLOWUP_SOLVE,
+    BLOWUP_STATE,
+    COUNTER_NAMES,
+    RUNAWAY,
+)
+from .loop import run_chunk
+
+
+def diagonal(A) -> np.ndarray | None:
+    """The diagonal of a dense square matrix that is exactly diagonal, else None."""
+    if not isinstance(A, np.ndarray) or A.ndim != 2 or A.shape[0] != A.shape[1]:
+        return None
+    d = np.diag(A).copy()
+    return d if np.count_nonzero(A) == np.count_nonzero(d) else None
+
+
+def cache_present() -> bool:
+    """Whether numba's on-disk cache of these kernels exists (beside this module), i.e. whether
+    the first compiled run of this install has happened; without it the first run compiles the
+    loop, which takes minutes. A heuristic: numba may also keep its cache elsewhere
+    (``NUMBA_CACHE_DIR``, or a user cache when this folder is read-only)."""
+    import os
+    from pathlib import Path
+
+    folders = [Path(__file__).resolve().parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(any(f.rglob("loop.run_chunk*.nbi")) for f in folders if f.is_dir())
+
+
+def supported(structure, contact) -> bool:
+    """Whether the compiled loop applies: a contact law imposed by a Lagrange multiplier (the
+    compatibility law's ``imposition = "lagrange"``) on a modal structure with exactly
+    diagonal M, C, K or on the FE structure (sparse, symmetric, narrow-banded M, C, K:
+    :func:`~pantodyn.linalg.banded.common_band`)."""
+    if getattr(contact, "imposition", None) != "lagrange":
+        return False
+    if structure.kind == "modal":
+        return all(diagonal(A) is not None for A in (structure.M, structure.C, structure.K))
+    if structure.kind == "fe":
+        return common_band(structure.K, structure.M, structure.C) is not None
+    return False
+
+
+def _csr(A):
+    """(indptr, indices, data) of a sparse matrix."""
+    A = sp.csr_matrix(A)
+    A.sort_indices()
+    return (
+        np.ascontiguousarray(A.indptr, dtype=np.int64),
+        np.ascontiguousarray(A.indices, dtype=np.int64),
+        np.ascontiguousarray(A.data, dtype=float),
+    )
+
+
+def _dense_or_csr(A, m: int, dense_rows: bool = False):
+    """A row operator (k, m) for :func:`_rows_times`: (dense, indptr, indices, data), dense
+    for a modal structure (an empty ``indptr``), CSR for the FE one (the dense array then
+    holds its rows, which the kernels read one by one, or nothing)."""
+    if sp.issparse(A):
+        dense = np.ascontiguousarray(A.toarray()) if dense_rows else np.zeros((A.shape[0], 0))
+        return (dense, *_csr(A))
+    empty = np.zeros(0, dtype=np.int64)
+    return (np.ascontiguousarray(A, dtype=float), empty, empty.copy(), np.zeros(0))
+
+
+class FastNewmarkSolver(NewmarkSolver):
+    """:class:`NewmarkSolver` with its time loop compiled, on a diagonal modal structure
+    (``modal-newmark``) or on the FE structure (``direct-newmark``).
+
+    ``run`` (with an observer) is the Python loop, unchanged; :meth:`run_recorded` runs the
+    compiled loop and returns what :func:`pantodyn.simulation.simulate` records.
+    """
+
+    name = "newmark-compiled"
+    #: steps per call of the compiled kernel: between calls progress is reported and Ctrl-C
+    #: is seen
+    chunk = 500
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if not supported(self.structure, self.law):
+            raise ValueError(
+                "the compiled loop needs diagonal modal or banded FE M, C, K and Lagrange contact"
+            )
+        self.impulse_total = 0.0
+        self.force_integral = 0.0
+
+    def _model(self):
+        """The constant arrays the kernels read (see the tuple's unpacking in them)."""
+        st, pan = self.structure, self.pan
+        f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+        a0, a1, *_ = self._coefficients(self.dt)
+        if self.hht:  # the step's matrix K + a1 C + a0/(1+alpha) M (NewmarkSolver._base)
+            a0 = a0 * self._kappa
+        m = st.n
+        fe = st.kind == "fe"
+        if fe:
+            abK, abM, abC = (f(a) for a in self._band)
+        else:
+            abK, abM, abC = (f(diagonal(A)[None, :]) for A in (st.K, st.M, st.C))
+        # contact-wire displacement and slope DOFs per node (-1 where not free)
+        mesh = st.cat.mesh
+        n_nodes = len(mesh.x)
+        base = DOF_PER_NODE * np.arange(n_nodes) + WIRE_OFFSET["contact_wire"]
+        dofs = np.stack([base, base + 1], axis=1)  # (n_nodes, 2)
+        idx = st._free_index[dofs]
+        if fe:
+            wire_rows = np.zeros((0, 2, 0))
+            wire_idx = np.ascontiguousarray(idx, dtype=np.int64)
+        else:
+            # their basis rows (zero where not free)
+            wire_rows = np.zeros((n_nodes, 2, m))
+            ok = idx >= 0
+            wire_rows[ok] = st.basis[idx[ok]]
+            wire_idx = np.zeros((0, 2), dtype=np.int64)
+        wire_static = f(st.cat.static.u[dofs])
+        g_p = self._head_share()
+        A_p = pan.stiffness + a0 * np.diag(pan.mass) + a1 * pan.damping
+        B_ops = _dense_or_csr(self._B, m, dense_rows=True)
+        return (
+            abM,
+            abC,
+            abK,
+            banded_cholesky(abM),
+            f(pan.mass),
+            f(pan.damping),
+            f(pan.stiffness),
+            f(pan.force),
+            f(np.linalg.inv(np.diag(pan.mass))),
+            f(g_p),
+            f(mesh.x),
+            wire_rows,
+            wire_idx,
+            wire_static,
+            *B_ops,
+            f(self._static_elongation),
+            f(self._slack_stiffness),
+            *_dense_or_csr(st.support_rows, m),
+            banded_cholesky(abK + a0 * abM + a1 * abC),
+            f(np.linalg.inv(A_p)),
+        )
+
+    def _work(self, m: int, n_d: int):
+        return (
+            np.zeros(len(COUNTER_NAMES), dtype=np.int64),  # counters
+            np.zeros(4),  # max error, max drift, impulse, force integral
+            np.zeros(3),  # wire cache key (x, element, valid)
+            np.zeros(3),  # zs, zs1, zs2
+            np.zeros((3, m)),  # n, n1, n2
+            np.zeros(3),  # error code, t, y0
+            np.zeros(n_d, dtype=np.bool_),  # slack system cache: its set
+            np.full(1, -1, dtype=np.int64),  # its size (-1: empty)
+            np.zeros((n_d, m)),
+            np.zeros((n_d, m)),
+            np.zeros(n_d * n_d),
+            np.zeros(n_d * n_d),
+            np.full(4, -1, dtype=np.int64),  # FE: the wire's last free DOFs (-1: none)
+            np.full((2, _UNIT_SLOTS), -1, dtype=np.int64),  # FE: unit solutions' DOFs
+            np.zeros((2, _UNIT_SLOTS, m if self.structure.kind == "fe" else 0)),  # and them
+            np.zeros(2, dtype=np.int64),  # the next slot to replace
+        )
+
+    def run_recorded(self, n_rec: int, progress=None):
+        """Integrate from start_x to end_x in the compiled loop.
+
+        Parameters
+        ----------
+        n_rec : int — length of the record (steps + 1: the initial state first)
+        progress : callable(done, total), optional — called after every chunk of steps
+
+        Returns
+        -------
+        t (n_rec,) [s], force (n_rec,) [N], y (n_rec, n_p) [m], in_contact (n_rec,) bool,
+        support uplift (n_rec, n_supports) [m], impulse total and force integral so far
+        (n_rec,) [N s] each, and the number of recorded states.
+        """
+        state = self.initial_state()
+        n_steps = int(np.ceil(self.t_end / self.dt - 1e-9))
+        M = self._model()
+        W = self._work(self.structure.n, self._B.shape[0])
+        par = np.array(
+            [
+                self.v,
+                self.dt,
+                self.x_start,
+                self.t_end,
+                self.beta,
+                self.gamma,
+                self.law.head_share,
+                self._kappa,
+                self._w,
+            ]
+        )
+        ipar = np.array(
+            [self.max_dropper_iterations, self.max_events_per_step, int(self.hht)], dtype=np.int64
+        )
+        rec_t, rec_f = np.zeros(n_rec), np.zeros(n_rec)
+        rec_y = np.zeros((n_rec, self.pan.n))
+        rec_c = np.zeros(n_rec, dtype=bool)
+        rec_u = np.zeros((n_rec, self.structure.support_rows.shape[0]))
+        rec_j, rec_i = np.zeros(n_rec), np.zeros(n_rec)
+        rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
+        rec_u[0] = self.structure.support_rows @ state.s
+        st = (
+            float(state.t),
+            float(state.force),
+            bool(state.in_contact),
+            *(np.ascontiguousarray(a, dtype=float) for a in (state.s, state.sd, state.sdd)),
+            *(np.ascontiguousarray(a, dtype=float) for a in (state.y, state.yd, state.ydd)),
+            np.ascontiguousarray(state.slack, dtype=np.bool_),
+        )
+        last = 0
+        k = 1
+        while k <= n_steps:
+            k1 = min(k + self.chunk, n_steps + 1)
+            st, last = run_chunk(
+                st, k, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i
+            )
+            self._collect(W)
+            self._raise(W)
+            if last > n_steps:  # the run ended early (h <= 1e-12)
+                break
+            k = k1
+            if progress is not None:
+                progress(last, n_steps)
+        self.final_state = self._state(st)
+        count = min(self.counters["steps"] + 1, n_rec)
+        return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, count
+
+    @staticmethod
+    def _state(st) -> State:
+        t, force, contact, s, sd, sdd, y, yd, ydd, slack = st
+        return State(
+            t=t,
+            s=s,
+            sd=sd,
+            sdd=sdd,
+            y=y,
+            yd=yd,
+            ydd=ydd,
+            force=force,
+            in_contact=contact,
+            slack=slack,
+        )
+
+    def _collect(self, W) -> None:
+        cnt, fst = W[0], W[1]
+        for i, name in enumerate(COUNTER_NAMES):
+            self.counters[name] = int(cnt[i])
+        self.max_constraint_error = float(fst[_ERR])
+        self.max_constraint_drift = float(fst[_DRIFT])
+        self.impulse_total = float(fst[_IMPULSE])
+        self.force_integral = float(fst[_FINT])
+
+    def _raise(self, W) -> None:
+        code, t, y0 = W[5]
+        if code == BLOWUP_SOLVE:
+            raise SimulationError(f"numerical blow-up at t = {t:.4f} s: non-finite solution")
+        if code == BLOWUP_STATE:
+            raise SimulationError(
+                f"numerical blow-up at t = {t:.4f} s (x = "
+                f"{self.x_start + self.v * t:.2f} m): non-finite state; "
+                "reduce simulation.time_step"
+            )
+        if code == RUNAWAY:
+            raise SimulationError(
+                f"runaway at t = {t:.4f} s: pantograph head {y0:.2f} m from its "
+                "working height; the run is unstable (reduce simulation.time_step)"
+            )

@@ -1,0 +1,119 @@
+"""The contact wire under the head, for numba: the Hermite shape functions, the wire's
+displacement, slope and curvature readers n, n1, n2 at x (dense over the modal basis rows, or
+nonzero at the FE element's free DOFs only) with the static profile's height, slope and
+curvature, and A^-1 n combined from cached unit-vector solutions on the FE structure."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .band import banded_solve
+from .layout import _NODE_X, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
+
+
+@numba.njit(cache=True)
+def _shape_functions(xi, h):
+    """(3, 4) Hermite N, dN/dx, d2N/dx2 (fem.beam.shape_functions_scalar)."""
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    S = np.empty((3, 4))
+    S[0, 0] = 1 - 3 * xi2 + 2 * xi3
+    S[0, 1] = h * (xi - 2 * xi2 + xi3)
+    S[0, 2] = 3 * xi2 - 2 * xi3
+    S[0, 3] = h * (xi3 - xi2)
+    S[1, 0] = (-6 * xi + 6 * xi2) / h
+    S[1, 1] = 1 - 4 * xi + 3 * xi2
+    S[1, 2] = (6 * xi - 6 * xi2) / h
+    S[1, 3] = 3 * xi2 - 2 * xi
+    S[2, 0] = (-6 + 12 * xi) / (h * h)
+    S[2, 1] = (-4 + 6 * xi) / h
+    S[2, 2] = (6 - 12 * xi) / (h * h)
+    S[2, 3] = (6 * xi - 2) / h
+    return S
+
+
+@numba.njit(cache=True)
+def _local_solve(fac, which, wk, W):
+    """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
+
+    Modal: n is dense, the solve elementwise. FE: n is nonzero only at the element's free
+    DOFs (``W[12]``), and A^-1 n is combined from the unit-vector solutions A^-1 e_r, kept
+    for the last few DOFs (the head runs forward: a new element brings two new DOFs) as
+    ``_BlockSolve.local`` does; ``which`` names the factorisation (0: the regular step's,
+    1: the mass matrix'), which must stay the same for the cache's lifetime.
+    """
+    if fac.shape[1] == 2:
+        return banded_solve(fac, wk)
+    rows, ukey, ucol, unext = W[12], W[13], W[14], W[15]
+    m = wk.shape[0]
+    slots = ukey.shape[1]
+    out = np.zeros(m)
+    for j in range(4):
+        r = rows[j]
+        if r < 0:
+            continue
+        slot = -1
+        for q in range(slots):
+            if ukey[which, q] == r:
+                slot = q
+                break
+        if slot < 0:
+            slot = unext[which]
+            unext[which] = (slot + 1) % slots
+            e = np.zeros(m)
+            e[r] = 1.0
+            ucol[which, slot] = banded_solve(fac, e)
+            ukey[which, slot] = r
+        c = wk[r]
+        col = ucol[which, slot]
+        for i in range(m):
+            out[i] += c * col[i]
+    return out
+
+
+@numba.njit(cache=True)
+def _wire_at(x, element, M, W):
+    """The contact wire at x on ``element`` (< 0: the element containing x, the right one at
+    a node), as Structure.wire_point: fills ``w`` (3, m) with n, n1, n2 (dense: modal, the
+    Hermite functions times the element's contact-wire basis rows; FE, the Hermite functions
+    at the element's free DOFs, zero elsewhere) and ``wval`` with zs, zs1, zs2. The last
+    (x, element) is kept in ``wkey``: read again, nothing is recomputed."""
+    node_x, wire_rows, wire_idx = M[_NODE_X], M[_WIRE_ROWS], M[_WIRE_IDX]
+    wire_static = M[_WIRE_STATIC]
+    wkey, wval, w, wprev = W[2], W[3], W[4], W[12]
+    n_nodes = node_x.shape[0]
+    if element < 0:
+        e = np.searchsorted(node_x, x, side="right") - 1
+    else:
+        e = element
+    e = min(max(e, 0), n_nodes - 2)
+    if wkey[2] != 0.0 and wkey[0] == x and wkey[1] == e:
+        return
+    h = node_x[e + 1] - node_x[e]
+    S = _shape_functions((x - node_x[e]) / h, h)
+    if wire_rows.shape[0] > 0:
+        # the element's DOFs (w_e, w'_e, w_e+1, w'_e+1): basis rows of nodes e and e + 1
+        r0, r1 = wire_rows[e, 0], wire_rows[e, 1]
+        r2, r3 = wire_rows[e + 1, 0], wire_rows[e + 1, 1]
+        for k in range(3):
+            s0, s1, s2, s3 = S[k, 0], S[k, 1], S[k, 2], S[k, 3]
+            wk = w[k]
+            for j in range(wk.shape[0]):
+                wk[j] = s0 * r0[j] + s1 * r1[j] + s2 * r2[j] + s3 * r3[j]
+    else:
+        # the element's free DOFs only: clear the last element's, set this one's
+        for j in range(4):
+            r = wprev[j]
+            if r >= 0:
+                w[0, r] = w[1, r] = w[2, r] = 0.0
+        for j in range(4):
+            r = wire_idx[e + j // 2, j % 2]
+            wprev[j] = r
+            if r >= 0:
+                for k in range(3):
+                    w[k, r] = S[k, j]
+    u = (wire_static[e, 0], wire_static[e, 1], wire_static[e + 1, 0], wire_static[e + 1, 1])
+    for k in range(3):
+        wval[k] = S[k, 0] * u[0] + S[k, 1] * u[1] + S[k, 2] * u[2] + S[k, 3] * u[3]
+    wkey[0], wkey[1], wkey[2] = x, e, 1.0
