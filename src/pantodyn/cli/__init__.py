@@ -1,0 +1,77 @@
+"""Command-line interface: ``pantodyn presets | show | statics | modes``.
+
+Every command that reads a model takes a preset name or a TOML path, ``--set a.b=value``
+(repeatable) and ``--json``. Bad input gets one line per problem on stderr and exit code 2.
+
+The package holds `main` and `COMMANDS` (each command's name to its function); the parser
+is in `.parser`, the shared output and errors in `.common`, and the commands in `.model`
+(presets, show, statics, modes), `.run` (run, validate), `.frame`, `.plot` and `.sweep`
+(sweep, study). The commands import their heavy modules (simulation, plotting, solvers)
+when they run, not here.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from ..config import ConfigError
+from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, UserError
+from .frame import cmd_frame
+from .model import cmd_modes, cmd_presets, cmd_show, cmd_statics
+from .parser import build_parser
+from .plot import cmd_plot
+from .run import cmd_run, cmd_validate
+from .sweep import cmd_study, cmd_sweep
+
+__all__ = [
+    "COMMANDS",
+    "EXIT_BAD_INPUT",
+    "EXIT_FAILED",
+    "EXIT_INTERNAL",
+    "UserError",
+    "build_parser",
+    "main",
+]
+
+
+COMMANDS = {
+    "study": cmd_study,
+    "presets": cmd_presets,
+    "show": cmd_show,
+    "statics": cmd_statics,
+    "modes": cmd_modes,
+    "run": cmd_run,
+    "validate": cmd_validate,
+    "plot": cmd_plot,
+    "frame": cmd_frame,
+    "sweep": cmd_sweep,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..fem.statics import StaticsError
+    from ..solvers.base import SimulationError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ConfigError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return EXIT_BAD_INPUT
+    except UserError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except (StaticsError, SimulationError) as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return EXIT_FAILED
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+    except Exception as exc:  # a bug: say so in one line; the traceback on request
+        if os.environ.get("PANTODYN_DEBUG"):
+            raise
+        sys.stderr.write(
+            f"internal error: {type(exc).__name__}: {exc} "
+            "(set PANTODYN_DEBUG=1 for the traceback, and please report it)\n"
+        )
+        return EXIT_INTERNAL
