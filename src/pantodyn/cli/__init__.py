@@ -1,4 +1,5 @@
-"""Command-line interface: ``pantodyn presets | show | statics | modes``.
+"""Command-line interface: ``pantodyn presets | show | statics | modes | run | validate | frame |
+plot | sweep | study``.
 
 Every command that reads a model takes a preset name or a TOML path, ``--set a.b=value``
 (repeatable) and ``--json``. Bad input gets one line per problem on stderr and exit code 2.

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from .. import __version__
+from ..version import __version__
 
 
 def _add_model_args(p: argparse.ArgumentParser, json_flag: bool = True) -> None:

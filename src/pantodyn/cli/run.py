@@ -22,7 +22,7 @@ def _simulate(cfg, speed, args, label: str):
     err = Console(stderr=True)
     solver = args.solver or cfg.simulation.solver
     if cfg.simulation.compiled and solver in ("direct-newmark", "modal-newmark"):
-        from ..solvers.fastmodal import cache_present
+        from ..solvers.compiled.solver import cache_present
 
         if not cache_present():
             err.print(
