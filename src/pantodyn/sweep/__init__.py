@@ -39,27 +39,20 @@ import builtins
 import hashlib
 import itertools
 import json
-import math
 import os
 import re
 import signal
-import socket
 import threading
 import time
 import uuid
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from .. import __version__
-from .._files import write_atomic
 from ..config import ConfigError, ModelConfig, load_config, parse_overrides, preset_names
-from ..standards import STATISTIC_LABELS
 from .params import (
     ALIASES,
     _one_line,
@@ -70,32 +63,30 @@ from .params import (
     toml_value,
 )
 from .params import RANGE_DIGITS as RANGE_DIGITS
+from .storage import BASE_FILE as BASE_FILE
+from .storage import (
+    CASE_FILE,
+    CASES_DIR,
+    RESULT_FILE,
+    STATISTICS,
+    STATUS_FAILED,
+    STATUS_OK,
+    SWEEP_FILE,
+    _case_record,
+    _plain,
+    _utc_now,
+    _write_json,
+    read_case,
+    results_table,
+    worker_config,
+    write_tables,
+)
+from .storage import PLOTS_DIR as PLOTS_DIR
+from .storage import TABLE_CSV as TABLE_CSV
+from .storage import TABLE_PARQUET as TABLE_PARQUET
 
 if TYPE_CHECKING:  # pandas and distributed are imported where they are used
     import pandas
-
-#: the statistics of a run, in table order (``Result.statistics`` keys)
-STATISTICS = tuple(STATISTIC_LABELS)
-CASES_DIR = "cases"
-CASE_FILE = "case.json"
-RESULT_FILE = "result.nc"
-SWEEP_FILE = "sweep.json"
-BASE_FILE = "base.toml"
-TABLE_CSV = "results.csv"
-TABLE_PARQUET = "results.parquet"
-PLOTS_DIR = "plots"
-STATUS_OK = "ok"
-STATUS_FAILED = "failed"
-
-
-def _plain(value: Any) -> Any:
-    """numpy scalars and arrays -> Python values (for JSON and the tables)."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray | tuple | list):
-        return [_plain(v) for v in value]
-    return value
-
 
 # --- cases --------------------------------------------------------------------------------------
 
@@ -151,36 +142,6 @@ def make_case_id(params: Mapping[str, Any], cfg: ModelConfig, names: Mapping[str
     """``<name><value>_..._<hash>``, e.g. ``mu0.3_speed_kmh250-1f3a9c0b``."""
     prefix = "_".join(f"{names[k]}{_label(v)}" for k, v in params.items())[:80]
     return f"{prefix}-{model_hash(cfg)}"
-
-
-def _write_json(path: Path, data: Any) -> Path:
-    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-    return write_atomic(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
-
-
-def _finite_or_none(value: Any) -> float | None:
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
-def _utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def _case_record(case_id, params, overrides, status, error, statistics, wall_s) -> dict:
-    return {
-        "case_id": case_id,
-        "params": _plain(dict(params)),
-        "overrides": list(overrides),
-        "status": status,
-        "error": error,
-        "statistics": {k: _finite_or_none(v) for k, v in statistics.items()},
-        "wall_s": wall_s,
-        "result": RESULT_FILE if status == STATUS_OK else None,
-        "pantodyn_version": __version__,
-        "host": socket.gethostname(),
-        "finished_utc": _utc_now(),
-    }
 
 
 def run_case(
@@ -239,29 +200,6 @@ def run_case(
     record = _case_record(case_id, params, overrides, status, error, statistics, wall_s)
     _write_json(case_dir / CASE_FILE, record)
     return record
-
-
-def read_case(case_dir: str | Path) -> dict | None:
-    """The ``case.json`` of a finished case, or None (absent, unreadable, or 'ok' without its
-    result file: then the case runs again)."""
-    case_dir = Path(case_dir)
-    try:
-        record = json.loads((case_dir / CASE_FILE).read_text("utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or record.get("status") not in (STATUS_OK, STATUS_FAILED):
-        return None
-    if record["status"] == STATUS_OK and not (case_dir / RESULT_FILE).is_file():
-        return None
-    return record
-
-
-# --- the sweep ----------------------------------------------------------------------------------
-
-
-def _table_cell(value: Any) -> Any:
-    # lists (e.g. analysis.spans) as their JSON text: one type per column in CSV and Parquet
-    return json.dumps(value) if isinstance(value, list) else value
 
 
 def default_workers() -> int:
@@ -366,50 +304,13 @@ class SweepPlan:
     def table(self) -> pandas.DataFrame:
         """One row per finished case, in grid order: case_id, status, each swept parameter
         (by dotted key), each statistic (NaN if failed), error (None if ok), wall_s."""
-        import pandas as pd
-
-        extra = sorted(
-            {k for r in self.records.values() for k in r.get("statistics") or {}} - set(STATISTICS)
-        )
-        stats = [*STATISTICS, *extra]
-        rows = []
-        for case in self.cases:
-            record = self.records.get(case.case_id)
-            if record is None:
-                continue
-            row = {"case_id": case.case_id, "status": record["status"]}
-            row.update({k: _table_cell(case.params[k]) for k in self.params})
-            values = record.get("statistics") or {}
-            for k in stats:
-                value = values.get(k)
-                row[k] = float("nan") if value is None else float(value)
-            row["error"] = record.get("error")
-            row["wall_s"] = record.get("wall_s")
-            rows.append(row)
-        return pd.DataFrame(
-            rows, columns=["case_id", "status", *self.params, *stats, "error", "wall_s"]
-        )
+        return results_table(self.cases, self.params, self.records)
 
     def write_tables(self) -> pandas.DataFrame:
         """Rewrite ``results.csv`` and ``results.parquet``, atomically; return the table."""
         table = self.table()
-        write_atomic(self.out_dir / TABLE_CSV, lambda tmp: table.to_csv(tmp, index=False))
-        write_atomic(
-            self.out_dir / TABLE_PARQUET,
-            lambda tmp: table.to_parquet(tmp, index=False, engine="pyarrow"),
-        )
+        write_tables(self.out_dir, table)
         return table
-
-    def _worker_config(self) -> str | ModelConfig:
-        """The base as the workers load it: a file is read from its copy in DIR, which they
-        must see anyway to write their results."""
-        if self.base_file is None:
-            return self.config
-        dest = self.out_dir / BASE_FILE
-        text = self.base_file.read_bytes()
-        if not dest.is_file() or dest.read_bytes() != text:
-            write_atomic(dest, lambda tmp: Path(tmp).write_bytes(text))
-        return str(dest)
 
     def run(
         self,
@@ -443,7 +344,7 @@ class SweepPlan:
                 n_local = min(n_workers or default_workers(), len(todo))
                 client = stack.enter_context(dask_client(scheduler, n_local))
             self.out_dir.mkdir(parents=True, exist_ok=True)
-            config = self._worker_config()
+            config = worker_config(self.config, self.base_file, self.out_dir)
             _write_json(self.out_dir / SWEEP_FILE, self.definition())
             self.write_tables()
             if todo:
