@@ -63,6 +63,7 @@ from .params import (
     toml_value,
 )
 from .params import RANGE_DIGITS as RANGE_DIGITS
+from .plots import plot_results
 from .storage import BASE_FILE as BASE_FILE
 from .storage import (
     CASE_FILE,
@@ -397,16 +398,8 @@ class SweepPlan:
 
     def plot(self, table: pandas.DataFrame | None = None) -> list[Path]:
         """Each statistic against each swept parameter, ``DIR/plots/<key>.png``."""
-        from ..plotting import plot_sweep
-
         table = self.table() if table is None else table
-        return plot_sweep(
-            table,
-            list(self.params),
-            self.out_dir / PLOTS_DIR,
-            grouped=not self.zip,
-            title=self.label,
-        )
+        return plot_results(table, self.params, self.out_dir, zipped=self.zip, label=self.label)
 
 
 def _base(config: str | Path | ModelConfig) -> tuple[str | ModelConfig, str, Path | None]:
