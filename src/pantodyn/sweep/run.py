@@ -2,8 +2,10 @@
 
 :func:`run_case` is the task, one per case (workers import it as
 ``pantodyn.sweep.run.run_case``); :func:`dask_client` gives the cluster (a local one whose
-processes ignore Ctrl-C, a running scheduler, or a given Client). dask and distributed are
-imported where they are used.
+processes ignore Ctrl-C, a running scheduler, or a given Client); :func:`run_plan` runs the
+cases of a :class:`~pantodyn.sweep.plan.SweepPlan` not finished yet, writing ``sweep.json``
+and the tables as they finish; :func:`run_sweep` plans, runs and plots a sweep. dask and
+distributed are imported where they are used.
 """
 
 from __future__ import annotations
@@ -12,14 +14,28 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Mapping, Sequence
-from contextlib import contextmanager
+import uuid
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..config import ConfigError, ModelConfig, load_config
 from .params import _one_line
-from .storage import CASE_FILE, RESULT_FILE, STATUS_FAILED, STATUS_OK, _case_record, _write_json
+from .plan import Case, SweepPlan, plan_sweep
+from .storage import (
+    CASE_FILE,
+    RESULT_FILE,
+    STATUS_FAILED,
+    STATUS_OK,
+    SWEEP_FILE,
+    _case_record,
+    _write_json,
+    worker_config,
+)
+
+if TYPE_CHECKING:  # pandas and distributed are imported where they are used
+    import pandas
 
 
 def run_case(
@@ -136,3 +152,154 @@ def dask_client(scheduler=None, n_workers: int | None = None):
             ) from None
         with client:
             yield client
+
+
+def run_plan(
+    plan: SweepPlan,
+    scheduler=None,
+    n_workers: int | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> pandas.DataFrame:
+    """Run the cases of ``plan`` not finished yet, one Dask task each; return the full table.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+        From :func:`~pantodyn.sweep.plan.plan_sweep`; its ``records`` get each case that
+        finishes.
+    scheduler : None, str or distributed.Client
+        None: a local cluster (``n_workers`` processes, one thread each); a scheduler
+        address such as ``tcp://host:8786``; or a Client to use.
+    n_workers : int, optional
+        Size of the local cluster (default: all cores; never more than cases to run).
+    progress : callable(done, total, record), optional
+        Called after each case finishes, with its ``case.json`` record.
+
+    Raises
+    ------
+    ConnectionError
+        The scheduler cannot be reached.
+    """
+    if n_workers is not None and (not isinstance(n_workers, int) or n_workers < 1):
+        raise ValueError(f"n_workers = {n_workers!r}: must be a whole number >= 1")
+    todo = list(plan.to_run)
+    with ExitStack() as stack:
+        # the cluster first: a scheduler that cannot be reached leaves nothing behind
+        if todo:
+            n_local = min(n_workers or default_workers(), len(todo))
+            client = stack.enter_context(dask_client(scheduler, n_local))
+        plan.out_dir.mkdir(parents=True, exist_ok=True)
+        config = worker_config(plan.config, plan.base_file, plan.out_dir)
+        _write_json(plan.out_dir / SWEEP_FILE, plan.definition())
+        plan.write_tables()
+        if todo:
+            from distributed import as_completed
+
+            futures = {
+                client.submit(
+                    run_case,
+                    config,
+                    list(case.overrides),
+                    str(plan.case_dir(case)),
+                    case.case_id,
+                    case.params,
+                    key=f"pantodyn-case-{case.case_id}-{uuid.uuid4().hex[:8]}",
+                    pure=False,
+                ): case
+                for case in todo
+            }
+            try:
+                for done, future in enumerate(as_completed(futures), start=1):
+                    case = futures[future]
+                    plan.records[case.case_id] = _collect(plan, case, future)
+                    plan.write_tables()
+                    if progress is not None:
+                        progress(done, len(todo), plan.records[case.case_id])
+            except BaseException:
+                # Ctrl-C or an error here: on a cluster that outlives us, stop the cases
+                # still queued (they would run on for nobody); a local one closes anyway.
+                # The finished cases are on disk.
+                if scheduler is not None:
+                    client.cancel(list(futures))
+                raise
+    return plan.table()
+
+
+def _collect(plan: SweepPlan, case: Case, future) -> dict:
+    try:
+        return future.result()
+    except Exception as exc:  # the task never returned (worker died, ...): record it here
+        record = _case_record(
+            case.case_id,
+            case.params,
+            case.overrides,
+            STATUS_FAILED,
+            f"{type(exc).__name__}: {_one_line(exc)}",
+            {},
+            None,
+        )
+        _write_json(plan.case_dir(case) / CASE_FILE, record)
+        return record
+
+
+def run_sweep(
+    config: str | Path | ModelConfig,
+    params: Mapping[str, Sequence[Any]],
+    out_dir: str | Path,
+    zip: bool = False,
+    scheduler=None,
+    n_workers: int | None = None,
+    overrides: Iterable[str] = (),
+    progress: Callable[[int, int, dict], None] | None = None,
+    retry_failed: bool = False,
+    plot: bool = True,
+) -> pandas.DataFrame:
+    """Run a parameter sweep on Dask, resuming an earlier run in ``out_dir``.
+
+    Parameters
+    ----------
+    config : preset name, TOML path or ModelConfig
+        The base model.
+    params : mapping of dotted config key -> list of values
+        The swept parameters (``speed_kmh`` is short for ``simulation.speed_kmh``), e.g.
+        ``{"friction.mu": [0.1, 0.2], "speed_kmh": [250, 300]}``.
+        :func:`~pantodyn.sweep.params.parse_param` reads the command line's
+        ``KEY=start:stop:count`` / ``KEY=a,b,c``.
+    out_dir : str or Path
+        The sweep's folder (layout in :mod:`pantodyn.sweep`). On an existing cluster, a path
+        every worker sees.
+    zip : bool
+        Take the lists side by side (equal lengths) instead of every combination.
+    scheduler : None, str or distributed.Client
+        None: a local cluster; ``"tcp://host:8786"``: a running scheduler; or a Client.
+    n_workers : int, optional
+        Processes of the local cluster (default: all cores).
+    overrides : list of "section.key=value"
+        Fixed overrides applied to every case (the CLI's ``--set``).
+    progress : callable(done, total, record), optional
+        Called after each case that runs now finishes.
+    retry_failed : bool
+        Run again the cases that failed before (finished cases are always skipped).
+    plot : bool
+        Draw ``DIR/plots/<key>.png`` at the end (needs at least one finished case).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per finished case, as ``results.parquet``: ``case_id``, ``status``, each swept
+        parameter by its dotted key, each statistic, ``error``, ``wall_s``.
+
+    Raises
+    ------
+    ConfigError
+        Before anything runs, for a bad key or value (see :func:`plan_sweep`).
+    ConnectionError
+        The scheduler cannot be reached.
+    """
+    plan = plan_sweep(
+        config, params, out_dir, zip=zip, overrides=overrides, retry_failed=retry_failed
+    )
+    table = run_plan(plan, scheduler=scheduler, n_workers=n_workers, progress=progress)
+    if plot:
+        plan.plot(table)
+    return table
