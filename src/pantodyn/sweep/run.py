@@ -1,0 +1,305 @@
+"""Running a sweep's cases on Dask.
+
+:func:`run_case` is the task, one per case (workers import it as
+``pantodyn.sweep.run.run_case``); :func:`dask_client` gives the cluster (a local one whose
+processes ignore Ctrl-C, a running scheduler, or a given Client); :func:`run_plan` runs the
+cases of a :class:`~pantodyn.sweep.plan.SweepPlan` not finished yet, writing ``sweep.json``
+and the tables as they finish; :func:`run_sweep` plans, runs and plots a sweep. dask and
+distributed are imported where they are used.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..config import ConfigError, ModelConfig, load_config
+from .params import _one_line
+from .plan import Case, SweepPlan, plan_sweep
+from .storage import (
+    CASE_FILE,
+    RESULT_FILE,
+    STATUS_FAILED,
+    STATUS_OK,
+    SWEEP_FILE,
+    _case_record,
+    _write_json,
+    worker_config,
+)
+
+if TYPE_CHECKING:  # pandas and distributed are imported where they are used
+    import pandas
+
+
+def run_case(
+    config: str | ModelConfig,
+    overrides: Sequence[str],
+    case_dir: str,
+    case_id: str,
+    params: Mapping[str, Any],
+) -> dict:
+    """Run one case and write ``case_dir/result.nc`` and ``case_dir/case.json``; the Dask task.
+
+    Parameters
+    ----------
+    config : preset name, TOML path or ModelConfig
+        The sweep's base, as :func:`pantodyn.load_config` takes it.
+    overrides : list of "section.key=value"
+        The case's overrides (fixed and swept).
+    case_dir : str
+        The case's folder (absolute: the worker may run elsewhere).
+    case_id, params
+        Recorded in ``case.json``.
+
+    Returns
+    -------
+    dict
+        What was written to ``case.json``. A failed run does not raise: its status is
+        ``"failed"`` and ``error`` is its message.
+    """
+    import dask
+
+    from ..fem.statics import StaticsError
+    from ..simulation import simulate
+    from ..solvers.base import SimulationError
+
+    case_dir = Path(case_dir)
+    case_dir.mkdir(parents=True, exist_ok=True)
+    for stale in case_dir.glob(".*.tmp"):  # left by an attempt that was killed mid-write
+        stale.unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    status, error, statistics = STATUS_FAILED, None, {}
+    try:
+        # nothing of the case goes back to the cluster: inside a task xarray would otherwise
+        # write through a cluster-wide lock (a client in the worker, scheduler round trips)
+        with dask.config.set(scheduler="synchronous"):
+            result = simulate(load_config(config, list(overrides)))
+            wall_s = time.perf_counter() - t0
+            result.write_netcdf(case_dir / RESULT_FILE)
+        status, statistics = STATUS_OK, result.statistics
+    except (ConfigError, StaticsError, SimulationError, OSError) as exc:
+        error = _one_line(exc)
+    except Exception as exc:  # a bug in one case must not stop the others; say what it was
+        error = f"internal error: {type(exc).__name__}: {_one_line(exc)}"
+    if status != STATUS_OK:
+        wall_s = time.perf_counter() - t0
+        (case_dir / RESULT_FILE).unlink(missing_ok=True)  # none of an earlier attempt
+    record = _case_record(case_id, params, overrides, status, error, statistics, wall_s)
+    _write_json(case_dir / CASE_FILE, record)
+    return record
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def _children_ignore_sigint():
+    """Start processes that ignore SIGINT (the disposition survives exec, and Python then
+    installs no KeyboardInterrupt handler). Ctrl-C reaches the whole foreground process group:
+    only the client should act on it (cancel, close the cluster), not every worker with a
+    traceback. Ctrl-C is ignored while the workers start."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def dask_client(scheduler=None, n_workers: int | None = None):
+    """A :class:`distributed.Client`, closed (with its local cluster) on the way out.
+
+    ``scheduler`` None: a local cluster of ``n_workers`` single-threaded processes; a string:
+    the address of a running scheduler (``tcp://host:8786``); a Client: used as it is, and left
+    open.
+    """
+    from distributed import Client, LocalCluster
+
+    if isinstance(scheduler, Client):
+        yield scheduler
+    elif scheduler is None:
+        with _children_ignore_sigint():
+            # dashboard on a free port: a fixed one may be taken (another sweep, a scheduler)
+            cluster = LocalCluster(
+                n_workers=n_workers or default_workers(),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+            )
+        with cluster, Client(cluster) as client:
+            yield client
+    else:
+        try:
+            client = Client(scheduler)
+        except (OSError, ValueError, TimeoutError) as exc:
+            raise ConnectionError(
+                f"cannot connect to the Dask scheduler at {scheduler}: {_one_line(exc)}"
+            ) from None
+        with client:
+            yield client
+
+
+def run_plan(
+    plan: SweepPlan,
+    scheduler=None,
+    n_workers: int | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> pandas.DataFrame:
+    """Run the cases of ``plan`` not finished yet, one Dask task each; return the full table.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+        From :func:`~pantodyn.sweep.plan.plan_sweep`; its ``records`` get each case that
+        finishes.
+    scheduler : None, str or distributed.Client
+        None: a local cluster (``n_workers`` processes, one thread each); a scheduler
+        address such as ``tcp://host:8786``; or a Client to use.
+    n_workers : int, optional
+        Size of the local cluster (default: all cores; never more than cases to run).
+    progress : callable(done, total, record), optional
+        Called after each case finishes, with its ``case.json`` record.
+
+    Raises
+    ------
+    ConnectionError
+        The scheduler cannot be reached.
+    """
+    if n_workers is not None and (not isinstance(n_workers, int) or n_workers < 1):
+        raise ValueError(f"n_workers = {n_workers!r}: must be a whole number >= 1")
+    todo = list(plan.to_run)
+    with ExitStack() as stack:
+        # the cluster first: a scheduler that cannot be reached leaves nothing behind
+        if todo:
+            n_local = min(n_workers or default_workers(), len(todo))
+            client = stack.enter_context(dask_client(scheduler, n_local))
+        plan.out_dir.mkdir(parents=True, exist_ok=True)
+        config = worker_config(plan.config, plan.base_file, plan.out_dir)
+        _write_json(plan.out_dir / SWEEP_FILE, plan.definition())
+        plan.write_tables()
+        if todo:
+            from distributed import as_completed
+
+            futures = {
+                client.submit(
+                    run_case,
+                    config,
+                    list(case.overrides),
+                    str(plan.case_dir(case)),
+                    case.case_id,
+                    case.params,
+                    key=f"pantodyn-case-{case.case_id}-{uuid.uuid4().hex[:8]}",
+                    pure=False,
+                ): case
+                for case in todo
+            }
+            try:
+                for done, future in enumerate(as_completed(futures), start=1):
+                    case = futures[future]
+                    plan.records[case.case_id] = _collect(plan, case, future)
+                    plan.write_tables()
+                    if progress is not None:
+                        progress(done, len(todo), plan.records[case.case_id])
+            except BaseException:
+                # Ctrl-C or an error here: on a cluster that outlives us, stop the cases
+                # still queued (they would run on for nobody); a local one closes anyway.
+                # The finished cases are on disk.
+                if scheduler is not None:
+                    client.cancel(list(futures))
+                raise
+    return plan.table()
+
+
+def _collect(plan: SweepPlan, case: Case, future) -> dict:
+    try:
+        return future.result()
+    except Exception as exc:  # the task never returned (worker died, ...): record it here
+        record = _case_record(
+            case.case_id,
+            case.params,
+            case.overrides,
+            STATUS_FAILED,
+            f"{type(exc).__name__}: {_one_line(exc)}",
+            {},
+            None,
+        )
+        _write_json(plan.case_dir(case) / CASE_FILE, record)
+        return record
+
+
+def run_sweep(
+    config: str | Path | ModelConfig,
+    params: Mapping[str, Sequence[Any]],
+    out_dir: str | Path,
+    zip: bool = False,
+    scheduler=None,
+    n_workers: int | None = None,
+    overrides: Iterable[str] = (),
+    progress: Callable[[int, int, dict], None] | None = None,
+    retry_failed: bool = False,
+    plot: bool = True,
+) -> pandas.DataFrame:
+    """Run a parameter sweep on Dask, resuming an earlier run in ``out_dir``.
+
+    Parameters
+    ----------
+    config : preset name, TOML path or ModelConfig
+        The base model.
+    params : mapping of dotted config key -> list of values
+        The swept parameters (``speed_kmh`` is short for ``simulation.speed_kmh``), e.g.
+        ``{"friction.mu": [0.1, 0.2], "speed_kmh": [250, 300]}``.
+        :func:`~pantodyn.sweep.params.parse_param` reads the command line's
+        ``KEY=start:stop:count`` / ``KEY=a,b,c``.
+    out_dir : str or Path
+        The sweep's folder (layout in :mod:`pantodyn.sweep`). On an existing cluster, a path
+        every worker sees.
+    zip : bool
+        Take the lists side by side (equal lengths) instead of every combination.
+    scheduler : None, str or distributed.Client
+        None: a local cluster; ``"tcp://host:8786"``: a running scheduler; or a Client.
+    n_workers : int, optional
+        Processes of the local cluster (default: all cores).
+    overrides : list of "section.key=value"
+        Fixed overrides applied to every case (the CLI's ``--set``).
+    progress : callable(done, total, record), optional
+        Called after each case that runs now finishes.
+    retry_failed : bool
+        Run again the cases that failed before (finished cases are always skipped).
+    plot : bool
+        Draw ``DIR/plots/<key>.png`` at the end (needs at least one finished case).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per finished case, as ``results.parquet``: ``case_id``, ``status``, each swept
+        parameter by its dotted key, each statistic, ``error``, ``wall_s``.
+
+    Raises
+    ------
+    ConfigError
+        Before anything runs, for a bad key or value (see :func:`plan_sweep`).
+    ConnectionError
+        The scheduler cannot be reached.
+    """
+    plan = plan_sweep(
+        config, params, out_dir, zip=zip, overrides=overrides, retry_failed=retry_failed
+    )
+    table = run_plan(plan, scheduler=scheduler, n_workers=n_workers, progress=progress)
+    if plot:
+        plan.plot(table)
+    return table
