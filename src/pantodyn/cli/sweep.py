@@ -55,6 +55,7 @@ def cmd_sweep(args) -> int:
 
     from ..standards import STATISTIC_LABELS
     from ..sweep import TABLE_CSV, TABLE_PARQUET, parse_param, plan_sweep, short_names
+    from ..sweep.run import run_plan
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers = {args.workers}: must be >= 1")
@@ -98,7 +99,9 @@ def cmd_sweep(args) -> int:
     bar, progress = _sweep_progress(args, n_run)
     try:
         with bar:
-            table = plan.run(scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+            table = run_plan(
+                plan, scheduler=args.scheduler, n_workers=args.workers, progress=progress
+            )
     except ConnectionError as exc:
         raise UserError(f"--scheduler: {exc}") from None
     except KeyboardInterrupt:

@@ -3,8 +3,9 @@
 :func:`plan_sweep` validates a sweep (every key, every value, every case's config), builds its
 cases (:class:`Case`: the swept values, the overrides, a stable id from :func:`make_case_id`)
 and finds the cases finished in an earlier run; it writes nothing. The :class:`SweepPlan` it
-returns is the sweep as data; :meth:`SweepPlan.run` and :meth:`SweepPlan.plot` hand it to
-:mod:`pantodyn.sweep.run` and :mod:`pantodyn.sweep.plots`.
+returns is the sweep as data: :func:`pantodyn.sweep.run.run_plan` runs it (run is above the
+plan and imports it, never the reverse) and :meth:`SweepPlan.plot` draws its table
+(:mod:`pantodyn.sweep.plots`).
 """
 
 from __future__ import annotations
@@ -14,13 +15,13 @@ import hashlib
 import itertools
 import json
 import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .. import __version__
 from ..config import ConfigError, ModelConfig, load_config, parse_overrides, preset_names
+from ..version import __version__
 from .params import _one_line, canonical_key, check_key, toml_value
 from .plots import plot_results
 from .storage import (
@@ -142,20 +143,6 @@ class SweepPlan:
         table = self.table()
         write_tables(self.out_dir, table)
         return table
-
-    def run(
-        self,
-        scheduler=None,
-        n_workers: int | None = None,
-        progress: Callable[[int, int, dict], None] | None = None,
-    ) -> pandas.DataFrame:
-        """Run the cases not finished yet, one Dask task each; return the full table.
-
-        See :func:`pantodyn.sweep.run.run_plan` (the parameters and what it raises).
-        """
-        from .run import run_plan  # run is above plan: it imports the plan, not the reverse
-
-        return run_plan(self, scheduler=scheduler, n_workers=n_workers, progress=progress)
 
     def plot(self, table: pandas.DataFrame | None = None) -> list[Path]:
         """Each statistic against each swept parameter, ``DIR/plots/<key>.png``."""

@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import __version__
 from .._files import write_atomic
 from ..config import ModelConfig
 from ..standards import STATISTIC_LABELS
+from ..version import __version__
 
 if TYPE_CHECKING:  # pandas is imported where it is used
     import pandas
