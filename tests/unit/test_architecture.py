@@ -23,7 +23,7 @@ RANKS = [
     {"fem", "pantograph", "linalg"},
     {"contact"},
     {"solvers"},
-    {"analysis", "standards"},
+    {"analysis", "standards", "accuracy"},
     {"results"},
     {"simulation", "summary"},
     {"plotting"},

@@ -174,7 +174,7 @@ def test_newmark_gamma_above_half_is_first_order():
 
 
 @pytest.mark.parametrize("kind", ["rk4", "newmark"])
-def test_in_contact_head_onone_mode(kind):
+def test_in_contact_head_on_one_mode(kind):
     """Head held on the one-mode wire (at rest): an exact SDOF through the contact law."""
     zeta = 0.02
     st, omega = one_mode(2 * zeta * one_mode(0.0)[1])
