@@ -172,7 +172,7 @@ def main() -> None:
                 continue
             print(f"running {key} ...", flush=True)
             done[key] = run_one(preset, speed, over, dt, h)
-            write_atomic(out, lambda p: p.write_text(json.dumps(done, indent=1)))
+            write_atomic(out, lambda p: Path(p).write_text(json.dumps(done, indent=1)))
             print(f"  {done[key]['wall_s']:.1f} s", flush=True)
     print(table(done))
 
