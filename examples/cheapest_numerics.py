@@ -130,11 +130,7 @@ def table(done) -> str:
     for preset in PRESETS:
         for speed in SPEEDS:
             ref, note = reference_for(done, preset, speed)
-            rows = [
-                (k, v)
-                for k, v in done.items()
-                if k.startswith(f"{preset} {speed:g} km/h,")
-            ]
+            rows = [(k, v) for k, v in done.items() if k.startswith(f"{preset} {speed:g} km/h,")]
             if not rows:
                 continue
             lines.append(f"\n**{preset}, {speed:g} km/h** (reference: {note})\n")
