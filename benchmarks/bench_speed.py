@@ -37,18 +37,7 @@ import tempfile
 import time
 
 import pantodyn
-from pantodyn.accuracy import CONVERGED, CRITERION_KEYS, criterion_errors
-
-SHORT = {
-    "mean": "mean",
-    "std": "σ",
-    "stat_max": "Fm+3σ",
-    "stat_min": "Fm-3σ",
-    "max": "max",
-    "min": "min",
-    "uplift_max_mm": "uplift",
-    "loss_pct": "loss",
-}
+from pantodyn.accuracy import CONVERGED, CRITERION_KEYS, SHORT_LABELS, criterion_errors
 
 
 def worker(spec: dict) -> dict:
@@ -125,7 +114,7 @@ def main() -> None:
     head = ["case", "solver", "free DOFs", "basis", "dt [ms]", "steps"]
     head += ["build+statics [s]", "basis [s]", "dynamics [s]", "post [s]", "total [s]", "RTF cold"]
     head += ["sweep case [s]", "RTF sweep", "peak RSS [MB]", "load"]
-    head += [SHORT[k] for k in CRITERION_KEYS] + ["worst"]
+    head += [SHORT_LABELS[k] for k in CRITERION_KEYS] + ["worst"]
     print(f"# pantodyn {pantodyn.__version__}; errors in units of the accuracy criterion")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head), flush=True)
@@ -172,7 +161,7 @@ def main() -> None:
                         r["criterion_errors"] = err
                         cells += [f"{err[k]:.2f}" for k in CRITERION_KEYS]
                         worst = max(err, key=err.get)
-                        cells.append(f"{SHORT[worst]} {err[worst]:.2f}")
+                        cells.append(f"{SHORT_LABELS[worst]} {err[worst]:.2f}")
                     print("| " + " | ".join(cells) + " |", flush=True)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from pantodyn._files import write_atomic
-from pantodyn.accuracy import CONVERGED, CRITERION_KEYS, criterion_errors
+from pantodyn.accuracy import CONVERGED, CRITERION_KEYS, SHORT_LABELS, criterion_errors
 from pantodyn.config import load_config
 from pantodyn.simulation import simulate
 
@@ -117,16 +117,6 @@ def reference_for(done, preset, speed):
 
 def table(done) -> str:
     lines = []
-    short = {
-        "mean": "mean",
-        "std": "σ",
-        "stat_max": "Fm+3σ",
-        "stat_min": "Fm-3σ",
-        "max": "max",
-        "min": "min",
-        "uplift_max_mm": "uplift",
-        "loss_pct": "loss",
-    }
     for preset in PRESETS:
         for speed in SPEEDS:
             ref, note = reference_for(done, preset, speed)
@@ -134,7 +124,8 @@ def table(done) -> str:
             if not rows:
                 continue
             lines.append(f"\n**{preset}, {speed:g} km/h** (reference: {note})\n")
-            head = ["run", "DOFs", "steps", "wall [s]", "load"] + [short[k] for k in CRITERION_KEYS]
+            head = ["run", "DOFs", "steps", "wall [s]", "load"]
+            head += [SHORT_LABELS[k] for k in CRITERION_KEYS]
             head += ["worst", "meets"]
             lines.append("| " + " | ".join(head) + " |")
             lines.append("|" + "---|" * len(head))
@@ -148,7 +139,7 @@ def table(done) -> str:
                     err = criterion_errors(v["statistics"], ref)
                     cells += [f"{err[c]:.2f}" for c in CRITERION_KEYS]
                     worst = max(err, key=err.get)
-                    cells += [short[worst], "yes" if err[worst] <= 1.0 else "no"]
+                    cells += [SHORT_LABELS[worst], "yes" if err[worst] <= 1.0 else "no"]
                 lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -25,6 +25,18 @@ from collections.abc import Mapping
 #: the statistics of a run the criterion covers (keys of ``Result.statistics``)
 CRITERION_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "uplift_max_mm", "loss_pct")
 
+#: short column labels of the statistics, for tables
+SHORT_LABELS = {
+    "mean": "mean",
+    "std": "σ",
+    "stat_max": "Fm+3σ",
+    "stat_min": "Fm-3σ",
+    "max": "max",
+    "min": "min",
+    "uplift_max_mm": "uplift",
+    "loss_pct": "loss",
+}
+
 #: relative tolerance of the force statistics and the uplift [-]
 RELATIVE = 0.01
 #: tolerance of Fm-3σ, as a share of the mean force Fm [-]
