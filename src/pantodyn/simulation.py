@@ -95,6 +95,39 @@ def check_run(cfg: ModelConfig) -> None:
     friction_factor(cfg)
 
 
+def line_key(cfg: ModelConfig) -> str:
+    """What a modal basis depends on, as text: two configs with the same key share the basis
+    of their line (the catenary, its mesh, the modal settings and the analysis section the
+    contact corrections cover); speed, pantograph, contact and friction do not enter. Used to
+    build each line's basis once in a sweep (:func:`prepare_basis`); the on-disk cache is keyed
+    by the basis' inputs themselves, so a key that groups too much costs time, never a wrong
+    basis."""
+    import json
+
+    data = cfg.model_dump(mode="json")
+    keep = ("line", "messenger", "contact_wire", "droppers", "supports", "steady_arms", "ends")
+    keep += ("mesh", "modal")
+    key = {k: data[k] for k in keep}
+    key["analysis_spans"] = data["analysis"]["spans"]
+    return json.dumps(key, sort_keys=True)
+
+
+def prepare_basis(config: str | Path | ModelConfig) -> bool:
+    """Build the modal basis a run of ``config`` needs and store it in the on-disk cache
+    (:mod:`pantodyn.cache`), without running it; False (nothing done) when its solver needs no
+    basis or the cache is off. What a sweep runs once per line before that line's cases."""
+    from . import cache
+    from .solvers.modal import modal_basis
+
+    cfg = config if isinstance(config, ModelConfig) else load_config(config)
+    if not cfg.simulation.solver.startswith("modal") or cache.cache_dir() is None:
+        return False
+    cat = build_catenary(cfg)
+    window = analysis_window(cat.geometry.support_x, cfg.analysis.spans)
+    modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
+    return True
+
+
 def simulate(
     config: str | Path | ModelConfig,
     speed_kmh: float | None = None,
@@ -244,6 +277,8 @@ def simulate(
         "n_dof": int(cat.n_dof),
         "n_free_dof": int(len(cat.free)),
         "basis_size": int(getattr(engine, "basis_size", engine.structure.n)),
+        # modal solvers: whether the basis came from the on-disk cache (else computed here)
+        "basis_from_cache": getattr(engine, "basis_from_cache", None),
         "time_loop": "compiled" if hasattr(engine, "run_recorded") else "python",
         # modal-rk4: the RK4 sub-steps per time step it ran, and the stable step they keep to
         "rk4_substeps": int(engine.substeps) if hasattr(engine, "substeps") else None,
@@ -274,4 +309,4 @@ def simulate(
     )
 
 
-__all__ = ["SimulationError", "check_run", "simulate"]
+__all__ = ["SimulationError", "check_run", "line_key", "prepare_basis", "simulate"]

@@ -230,6 +230,29 @@ def test_a_2x2_sweep_on_a_local_cluster(tmp_path):
     assert not list(out.rglob(".*tmp"))
 
 
+def test_a_modal_sweep_builds_each_lines_basis_once(tmp_path, monkeypatch):
+    """The cases of one line share its basis: one task builds it (and the on-disk cache keeps
+    it) before the cases run, which load it; a case on another line gets its own."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("PANTODYN_CACHE", "on")  # the workers inherit the environment
+    monkeypatch.setenv("PANTODYN_CACHE_DIR", str(cache))
+    out = tmp_path / "sweep"
+    table = run_sweep(
+        PRESET,
+        {"speed_kmh": [250, 300], "line.spans": [3, 4]},
+        out,
+        n_workers=2,
+        overrides=[*FAST[1:], "simulation.solver=modal-newmark", "modal.max_freq=40"],
+        plot=False,
+    )
+    assert list(table["status"]) == ["ok"] * 4
+    # two lines (3 and 4 spans): two bases in the cache, and every case loaded its line's
+    assert len(list(cache.glob("modal-basis-*.npz"))) == 2
+    for case_id in table["case_id"]:
+        settings = load_result(out / "cases" / case_id / "result.nc").solver_settings
+        assert settings["basis_from_cache"] is True, case_id
+
+
 @pytest.fixture
 def cluster():
     """A running local Dask cluster, to reach through --scheduler like a remote one."""

@@ -213,7 +213,7 @@ def rk4_stable_step_matrices(M, C, K) -> float:
 BASIS_VERSION = "modal-basis/2"
 
 
-def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window=None):
+def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window=None, info=None):
     """Basis (n_free, m) and its circular frequencies (m,) [rad/s].
 
     Parameters
@@ -221,6 +221,7 @@ def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window
     max_freq : float [Hz] — modes of the taut line below this frequency
     correction : 'none', 'droppers' or 'droppers+contact'
     window : (x_lo, x_hi) [m] — where the contact corrections go (droppers+contact)
+    info : dict, optional — gets ``"from_cache"``: whether the basis was loaded, not computed
 
     The result is cached on disk (:mod:`pantodyn.cache`), keyed by everything it is computed
     from: the free-DOF mass and tangent stiffness matrices, the dropper operator, the free
@@ -242,7 +243,10 @@ def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window
         win,
     )
     hit = cache.load("modal-basis", key)
-    if hit is not None and hit["basis"].shape[0] == len(cat.free):
+    from_cache = hit is not None and hit["basis"].shape[0] == len(cat.free)
+    if info is not None:
+        info["from_cache"] = from_cache
+    if from_cache:
         return hit["basis"], hit["omega"]
     basis, omega = _compute_modal_basis(cat, max_freq, correction, window)
     cache.store("modal-basis", key, basis=basis, omega=omega)

@@ -83,7 +83,8 @@ def make_solver(
             engine = FastNewmarkSolver
         return engine(st, pan, contact, **integrator, **common)
     if name in ("modal-rk4", "modal-newmark"):
-        basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
+        info: dict = {}
+        basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window, info)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
         if name == "modal-rk4":
             solver = RK4Solver(st, pan, contact, substeps=sim.rk4_substeps, **common)
@@ -98,5 +99,6 @@ def make_solver(
                 engine = FastNewmarkSolver
             solver = engine(st, pan, contact, **integrator, **common)
         solver.basis_size = basis.shape[1]
+        solver.basis_from_cache = info["from_cache"]
         return solver
     raise ValueError(f"simulation.solver = {name!r}: allowed {', '.join(SOLVERS)}")

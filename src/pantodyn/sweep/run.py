@@ -96,6 +96,34 @@ def run_case(
     return record
 
 
+def prepare_line(config: str | ModelConfig, overrides: Sequence[str]) -> bool:
+    """Build and cache the modal basis of a line (the Dask task that runs once per line before
+    its cases, which then load it: :func:`pantodyn.simulation.prepare_basis`). A failure is
+    left to the cases, which report it each with its own message."""
+    import dask
+
+    from ..simulation import prepare_basis
+
+    try:
+        with dask.config.set(scheduler="synchronous"):
+            return prepare_basis(load_config(config, list(overrides)))
+    except Exception:  # noqa: BLE001 - each case runs (and reports) the same failure itself
+        return False
+
+
+def _line_groups(config, cases) -> dict:
+    """The cases to run grouped by the line whose basis they share ({line key: [case, ...]});
+    cases whose solver needs no basis are left out."""
+    from ..simulation import line_key
+
+    groups: dict[str, list] = {}
+    for case in cases:
+        cfg = load_config(config, list(case.overrides))
+        if cfg.simulation.solver.startswith("modal"):
+            groups.setdefault(line_key(cfg), []).append(case)
+    return groups
+
+
 def default_workers() -> int:
     """The cores this process may use."""
     try:
@@ -195,9 +223,23 @@ def run_plan(
         if todo:
             from distributed import as_completed
 
+            # each line's basis is built once, by one task, before the cases of that line
+            # (which then load it from the on-disk cache instead of each computing it)
+            ready = {}
+            for group in _line_groups(config, todo).values():
+                first = group[0]
+                task = client.submit(
+                    prepare_line,
+                    config,
+                    list(first.overrides),
+                    key=f"pantodyn-basis-{first.case_id}-{uuid.uuid4().hex[:8]}",
+                    pure=False,
+                )
+                ready.update({case.case_id: task for case in group})
             futures = {
                 client.submit(
-                    run_case,
+                    _after,
+                    ready.get(case.case_id),
                     config,
                     list(case.overrides),
                     str(plan.case_dir(case)),
@@ -223,6 +265,11 @@ def run_plan(
                     client.cancel(list(futures))
                 raise
     return plan.table()
+
+
+def _after(_ready, *args) -> dict:
+    """:func:`run_case`, once the task it is given (its line's basis, or None) has finished."""
+    return run_case(*args)
 
 
 def _collect(plan: SweepPlan, case: Case, future) -> dict:
