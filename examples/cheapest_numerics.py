@@ -5,8 +5,8 @@ Runs ``direct-newmark`` on the ``en50318-2002`` and ``en50318-b-free`` presets a
 in ``docs/data/cheapest_numerics.json`` (resumable: a run already there is not redone) and prints,
 per case, each run's cost (DOFs, steps, wall time) and each statistic's error against the
 converged solution in units of its tolerance (pantodyn.accuracy: <= 1 meets the criterion).
-Where pantodyn.accuracy has no converged solution for a case, the finest run of the grid stands
-in for it (marked in the table). Usage::
+Where pantodyn.accuracy has no converged solution for a case, the finest HHT-α run of the grid
+(dt 0.0625 ms, h 0.125 m) stands in for it (marked in the table). Usage::
 
     python examples/cheapest_numerics.py [--out FILE] [--match TEXT] [--table-only]
 
@@ -46,12 +46,15 @@ GRID = (
     (5e-4, 0.5),
     (2.5e-4, 0.5),
     (2.5e-4, 0.25),
+    (2e-4, 0.2),
+    (1.5e-4, 0.15),
     (1.25e-4, 0.25),
     (1.25e-4, 0.125),
     (6.25e-5, 0.125),
-    (3.125e-5, 0.0625),
 )
-#: the finest pair, run only where no converged solution is in pantodyn.accuracy
+#: the finest pair: the reference where pantodyn.accuracy has no converged solution (on the
+#: en50318-2002 preset at 300 km/h it is within 0.05 N and 0.02 points of the converged one:
+#: docs/validation.md)
 FINEST = GRID[-1]
 
 
@@ -69,11 +72,7 @@ def runs():
         for speed in SPEEDS:
             for over, integ in INTEGRATORS:
                 for dt, h in GRID:
-                    if (dt, h) == FINEST and (
-                        (preset, speed) in CONVERGED or integ != INTEGRATORS[0][1]
-                    ):
-                        continue
-                    if integ != INTEGRATORS[0][1] and h < 0.25:
+                    if integ != INTEGRATORS[0][1] and (h < 0.25 or h not in (0.25, 0.5)):
                         continue  # the first-order integrator only where it is cheap
                     if allowed(speed, dt, h):
                         yield preset, speed, integ, over, dt, h
