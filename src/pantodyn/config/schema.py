@@ -213,7 +213,7 @@ class Damping(_Section):
 class Mesh(_Section):
     """Finite-element discretisation."""
 
-    element_length: float = Field(0.125, gt=0, le=10, description="[m] largest beam element length")
+    element_length: float = Field(0.2, gt=0, le=10, description="[m] largest beam element length")
 
 
 class Frame(_Section):
@@ -342,7 +342,7 @@ class Simulation(_Section):
         "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4) or "
         "'modal-newmark' (the same basis, integrated as direct-newmark)",
     )
-    time_step: float = Field(1.25e-4, gt=0, le=0.01, description="[s] time step")
+    time_step: float = Field(2e-4, gt=0, le=0.01, description="[s] time step")
     start_x: float | None = Field(
         None, description="[m] pantograph position at t = 0 (default: the first support)"
     )

@@ -178,7 +178,9 @@ def test_simulation_integrator_and_hht_alpha_range():
     sim = Simulation()
     # HHT-alpha by default since the fourth session (docs/validation.md: the refinement study)
     assert (sim.integrator, sim.hht_alpha) == ("hht-alpha", -0.05)
-    assert (sim.time_step, Mesh().element_length) == (1.25e-4, 0.125)
+    # dt 0.2 ms and h 0.2 m since the speed study (issue 13): the cheapest numerics that meet
+    # the accuracy criterion on the EN 50318 presets (docs/performance.md)
+    assert (sim.time_step, Mesh().element_length) == (2e-4, 0.2)
     assert Simulation(integrator="hht-alpha", hht_alpha=-1.0 / 3.0).hht_alpha == -1.0 / 3.0
     for bad in (0.01, -0.34):
         with pytest.raises(ValidationError, match="hht_alpha"):
