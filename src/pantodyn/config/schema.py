@@ -456,6 +456,20 @@ class Modal(_Section):
         "'droppers' (one per dropper), 'droppers+contact' (also unit loads along the contact "
         "wire of the analysis section)",
     )
+    basis: Literal["global", "components"] = Field(
+        "global",
+        description="how the basis is built: 'global' (the line's modes below max_freq from one "
+        "eigen-solve of the whole line, plus the corrections) or 'components' (component mode "
+        "synthesis, Craig-Bampton: each span's fixed-interface modes below component_max_freq, "
+        "the static constraint modes of the mast DOFs and the corrections, orthonormalised by "
+        "one reduced eigen-solve; no eigen-solve of the whole line; docs/components.md)",
+    )
+    component_max_freq: float = Field(
+        400.0,
+        gt=0,
+        description="[Hz] basis = 'components': keep each span's fixed-interface modes (the "
+        "masts' DOFs clamped) below this frequency",
+    )
 
 
 class Analysis(_Section):

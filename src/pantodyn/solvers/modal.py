@@ -32,6 +32,7 @@ import scipy.sparse.linalg as spla
 
 from .. import cache
 from ..cache import content_key
+from ..fem.components import component_basis
 from ..fem.model import Catenary
 from ..fem.modes import compute_modes
 from ..linalg.banded import structure_solver
@@ -211,23 +212,44 @@ def rk4_stable_step_matrices(M, C, K) -> float:
 
 #: the version of the basis computation in the cache key: change it with the algorithm
 BASIS_VERSION = "modal-basis/2"
+#: added to the key of a component basis (modal.basis = 'components'): change it with that
+#: algorithm (pantodyn.fem.components)
+COMPONENT_BASIS_VERSION = "component-basis/1"
 
 
-def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window=None):
+def modal_basis(
+    cat: Catenary,
+    max_freq: float,
+    correction: str = "none",
+    window=None,
+    *,
+    kind: str = "global",
+    component_max_freq: float | None = None,
+):
     """Basis (n_free, m) and its circular frequencies (m,) [rad/s].
 
     Parameters
     ----------
-    max_freq : float [Hz] — modes of the taut line below this frequency
+    max_freq : float [Hz] — modes of the taut line below this frequency (kind 'global')
     correction : 'none', 'droppers' or 'droppers+contact'
     window : (x_lo, x_hi) [m] — where the contact corrections go (droppers+contact)
+    kind : 'global' (the line's modes, one eigen-solve of the whole line) or 'components'
+        (Craig-Bampton per span, :func:`pantodyn.fem.components.component_basis`)
+    component_max_freq : float [Hz] — kind 'components': each span's fixed-interface modes
+        below this frequency (default: max_freq)
 
     The result is cached on disk (:mod:`pantodyn.cache`), keyed by everything it is computed
     from: the free-DOF mass and tangent stiffness matrices, the dropper operator, the free
-    DOFs, the mesh, the settings and the code's version.
+    DOFs, the mesh, the settings and the code's version (the global basis's key is that of
+    before the component basis existed, so its cached bases stay valid).
     """
+    if kind not in ("global", "components"):
+        raise ValueError(f"modal.basis = {kind!r}: 'global' or 'components'")
+    if component_max_freq is None:
+        component_max_freq = max_freq
     M, K = cat.free_matrices()
     win = None if window is None else tuple(float(w) for w in window)
+    extra = () if kind == "global" else (COMPONENT_BASIS_VERSION, float(component_max_freq))
     key = content_key(
         BASIS_VERSION,
         __version__,
@@ -237,14 +259,19 @@ def modal_basis(cat: Catenary, max_freq: float, correction: str = "none", window
         np.asarray(cat.free),
         cat.mesh.x,
         int(cat.n_dof),
-        float(max_freq),
+        float(max_freq) if kind == "global" else None,
         str(correction),
         win,
+        *extra,
     )
     hit = cache.load("modal-basis", key)
     if hit is not None and hit["basis"].shape[0] == len(cat.free):
         return hit["basis"], hit["omega"]
-    basis, omega = _compute_modal_basis(cat, max_freq, correction, window)
+    if kind == "global":
+        basis, omega = _compute_modal_basis(cat, max_freq, correction, window)
+    else:
+        cb = component_basis(cat, component_max_freq, correction, window)
+        basis, omega = cb.vectors, cb.omega
     cache.store("modal-basis", key, basis=basis, omega=omega)
     return basis, omega
 

@@ -83,7 +83,15 @@ def make_solver(
             engine = FastNewmarkSolver
         return engine(st, pan, contact, **integrator, **common)
     if name in ("modal-rk4", "modal-newmark"):
-        basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
+        mc = cfg.modal
+        basis, omega = modal_basis(
+            cat,
+            mc.max_freq,
+            mc.correction,
+            window,
+            kind=getattr(mc, "basis", "global"),
+            component_max_freq=getattr(mc, "component_max_freq", None),
+        )
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
         if name == "modal-rk4":
             solver = RK4Solver(st, pan, contact, substeps=sim.rk4_substeps, **common)
