@@ -66,6 +66,7 @@ def main(argv=None) -> dict:
                 rec["groups"] = cb.groups.tolist()
                 rec["modes_per_component"] = cb.n_modes.tolist()
                 rec["corrections_per_component"] = cb.n_corrections.tolist()
+                rec["stage_s"] = cb.info["seconds"]
             rec["basis_s"] = time.perf_counter() - t0
             rec["basis_peak_mb"] = _peak_mb()
             rec["m"] = int(vec.shape[1])
@@ -79,6 +80,8 @@ def main(argv=None) -> dict:
     res = simulate(cfg, speed_kmh=args.speed, solver=solver)
     rec["run_s"] = time.perf_counter() - t0
     rec["peak_mb"] = _peak_mb()
+    rec["timings_s"] = res.solver_settings.get("timings_s")
+    rec["time_loop"] = res.solver_settings.get("time_loop")
     rec["load"] = os.getloadavg()
     rec["statistics"] = {k: float(v) for k, v in res.statistics.items() if _number(v)}
     if args.reference:

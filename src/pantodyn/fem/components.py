@@ -65,6 +65,7 @@ Measured on the EN 50318 line in docs/components.md.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -127,6 +128,8 @@ class ComponentBasis:
     n_corrections : (n_components,) int — correction directions kept per component (after
         dropping dependent ones)
     n_eigensolves : int — fixed-interface eigen-solves done (one per group)
+    info : dict — sizes (n_interface, n_reduced), the largest |K_qb| (round-off), and the wall
+        time [s] of each stage (``seconds``)
     """
 
     vectors: np.ndarray
@@ -298,6 +301,13 @@ def component_basis(
 
 
 def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) -> ComponentBasis:
+    clock = [time.perf_counter()]
+    seconds = {}
+
+    def lap(name):
+        clock.append(time.perf_counter())
+        seconds[name] = clock[-1] - clock[-2]
+
     M, K = cat.free_matrices()
     M, K = M.tocsr(), K.tocsr()
     n = M.shape[0]
@@ -314,12 +324,11 @@ def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) ->
     for g in np.unique(groups):
         Kg, Mg = blocks[g]
         modes[int(g)] = fixed_interface_modes(Kg, Mg, max_freq)
+    lap("fixed_interface_modes")
 
     # constraint modes (columns of T_b) and each component's interior basis Q_c
     tb_rows, tb_cols, tb_vals = [b], [np.arange(nb)], [np.ones(nb)]
-    q_rows, q_cols, q_vals, lam = [], [], [], []
-    n_modes, n_corr = [], []
-    nq = 0
+    Q, lam, n_modes, n_corr = [], [], [], []
     for c, comp in enumerate(part.components):
         Kc, Mc = blocks[c]
         lu = spla.splu(Kc.tocsc())
@@ -333,50 +342,49 @@ def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) ->
         used = np.unique(Fc.nonzero()[1])
         R = lu.solve(Fc[:, used].toarray()) if len(used) else np.zeros((len(comp), 0))
         phi = modes[int(groups[c])][1]
-        Q, lam_c = rayleigh_ritz(np.hstack([phi, R]), Mc, Kc)
+        Qc, lam_c = rayleigh_ritz(np.hstack([phi, R]), Mc, Kc)
         n_modes.append(phi.shape[1])
-        n_corr.append(Q.shape[1] - phi.shape[1])
-        q_rows.append(np.repeat(comp, Q.shape[1]))
-        q_cols.append(np.tile(nq + np.arange(Q.shape[1]), len(comp)))
-        q_vals.append(Q.ravel())
+        n_corr.append(Qc.shape[1] - phi.shape[1])
+        Q.append(Qc)
         lam.append(lam_c)
-        nq += Q.shape[1]
     Tb = sp.csc_matrix(
         (np.concatenate(tb_vals), (np.concatenate(tb_rows), np.concatenate(tb_cols))), (n, nb)
     )
-    Qs = sp.csc_matrix(
-        (np.concatenate(q_vals), (np.concatenate(q_rows), np.concatenate(q_cols))), (n, nq)
-    )
-    del tb_vals, q_vals
+    offsets = np.concatenate([[0], np.cumsum([q.shape[1] for q in Q])])
+    nq = int(offsets[-1])
     lam = np.concatenate(lam)
+    lap("components")
 
-    # the bordered reduced matrices and their standard form A = L^-1 K^ L^-T
-    MTb, KTb = M @ Tb, K @ Tb
-    M_qb = np.asarray((Qs.T @ MTb).todense())
-    K_qb = np.asarray((Qs.T @ KTb).todense())
-    M_bb = np.asarray((Tb.T @ MTb).todense())
-    K_bb = np.asarray((Tb.T @ KTb).todense())
+    # the bordered reduced matrices (block by block: Q_c lives on component c's rows) and
+    # their standard form A = L^-1 K^ L^-T
+    MTb, KTb = (M @ Tb).toarray(), (K @ Tb).toarray()
+    M_qb = np.vstack([q.T @ MTb[comp] for q, comp in zip(Q, part.components, strict=True)])
+    K_qb = np.vstack([q.T @ KTb[comp] for q, comp in zip(Q, part.components, strict=True)])
+    M_bb, K_bb = Tb.T @ MTb, Tb.T @ KTb
     S = M_bb - M_qb.T @ M_qb
     Ls = np.linalg.cholesky(0.5 * (S + S.T))
     P = -sla.solve_triangular(Ls, M_qb.T, lower=True)  # (nb, nq)
     Ls_inv_T = sla.solve_triangular(Ls, np.eye(nb), lower=True).T  # L_s^-T
-    A = np.empty((nq + nb, nq + nb))
-    A[:nq, :nq] = 0.0
+    A = np.zeros((nq + nb, nq + nb))
     A[np.arange(nq), np.arange(nq)] = lam
     A_qb = lam[:, None] * P.T + K_qb @ Ls_inv_T
     A[:nq, nq:] = A_qb
     A[nq:, :nq] = A_qb.T
     A_bb = (P * lam + Ls_inv_T.T @ K_qb.T) @ P.T + (P @ K_qb + Ls_inv_T.T @ K_bb) @ Ls_inv_T
     A[nq:, nq:] = 0.5 * (A_bb + A_bb.T)
+    lap("reduced_matrices")
     w2, V = sla.eigh(A, overwrite_a=True, driver="evd", check_finite=False)
     del A
-    # X = L^-T V: X_q = V_q + P^T V_b, X_b = L_s^-T V_b
+    lap("reduced_eigensolve")
+    # W = T L^-T V: X_q = V_q + P^T V_b on the components' rows, X_b = L_s^-T V_b on T_b
     Vb = V[nq:].copy()
     Xq = V[:nq]
     Xq += P.T @ Vb
-    vectors = Qs @ Xq
-    vectors += Tb @ (Ls_inv_T @ Vb)
+    vectors = np.asarray(Tb @ (Ls_inv_T @ Vb))
+    for q, comp, lo, hi in zip(Q, part.components, offsets[:-1], offsets[1:], strict=True):
+        vectors[comp] += q @ Xq[lo:hi]
     del V, Xq
+    lap("basis")
     return ComponentBasis(
         vectors=vectors,
         omega=np.sqrt(np.maximum(w2, 0.0)),
@@ -389,5 +397,6 @@ def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) ->
             "n_interface": nb,
             "n_reduced": nq + nb,
             "max_abs_K_qb": float(np.abs(K_qb).max(initial=0.0)),
+            "seconds": seconds,
         },
     )
