@@ -82,6 +82,7 @@ def main(argv=None) -> dict:
     rec["peak_mb"] = _peak_mb()
     rec["timings_s"] = res.solver_settings.get("timings_s")
     rec["time_loop"] = res.solver_settings.get("time_loop")
+    rec["counters"] = {k: int(v) for k, v in (res.counters or {}).items()}
     rec["load"] = os.getloadavg()
     rec["statistics"] = {k: float(v) for k, v in res.statistics.items() if _number(v)}
     if args.reference:

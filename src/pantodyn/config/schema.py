@@ -465,10 +465,10 @@ class Modal(_Section):
         "one reduced eigen-solve; no eigen-solve of the whole line; docs/components.md)",
     )
     component_max_freq: float = Field(
-        400.0,
+        300.0,
         gt=0,
         description="[Hz] basis = 'components': keep each span's fixed-interface modes (the "
-        "masts' DOFs clamped) below this frequency",
+        "masts' DOFs clamped) below this frequency (max_freq is then not used)",
     )
 
 
