@@ -80,7 +80,7 @@ from .modes import _sliced_eigenpairs
 
 #: [-] two components share their fixed-interface modes if every entry of their interior K and
 #: M agrees to this relative tolerance. On the EN 50318 line the spans next to the end spans
-#: differ from the central ones by 3.7e-6 in the dropper stiffness (the statics' end effect:
+#: differ from the central ones by up to 3.7e-6 in the dropper stiffness (the statics' end effect:
 #: dropper lengths), the central ones among themselves by 1e-11 to 3.5e-9, the end spans by
 #: 4e-3 (their own dropper lengths). Each component's own Rayleigh-Ritz step (with its own
 #: matrices) keeps the basis exact for it; sharing only makes the subspace that of a span
@@ -118,8 +118,8 @@ class ComponentBasis:
 
     Attributes
     ----------
-    vectors : (n_free, m) — mass-normalised, K-diagonal basis on the free DOFs [m per unit
-        modal coordinate, with modal coordinates in sqrt(kg) m]
+    vectors : (n_free, m) [1/sqrt(kg)] — mass-normalised, K-diagonal basis on the free DOFs:
+        the displacements (and slopes) are ``vectors @ q`` for modal coordinates q [sqrt(kg) m]
     omega : (m,) [rad/s] — its circular frequencies (Ritz values), ascending
     partition : Partition
     groups : (n_components,) int — for each component, the component whose fixed-interface
