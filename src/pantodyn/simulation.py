@@ -117,14 +117,14 @@ def prepare_basis(config: str | Path | ModelConfig) -> bool:
     (:mod:`pantodyn.cache`), without running it; False (nothing done) when its solver needs no
     basis or the cache is off. What a sweep runs once per line before that line's cases."""
     from . import cache
-    from .solvers.modal import modal_basis
+    from .solvers.registry import config_basis
 
     cfg = config if isinstance(config, ModelConfig) else load_config(config)
     if not cfg.simulation.solver.startswith("modal") or cache.cache_dir() is None:
         return False
     cat = build_catenary(cfg)
     window = analysis_window(cat.geometry.support_x, cfg.analysis.spans)
-    modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
+    config_basis(cfg, cat, window)
     return True
 
 

@@ -52,6 +52,21 @@ def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
     return supported(structure, contact)
 
 
+def config_basis(cfg: ModelConfig, cat: Catenary, window, info=None):
+    """The modal basis (n_free, m) and omega (m,) [rad/s] the config's ``modal`` section asks
+    for on this line (:func:`~pantodyn.solvers.modal.modal_basis`, cached on disk)."""
+    mc = cfg.modal
+    return modal_basis(
+        cat,
+        mc.max_freq,
+        mc.correction,
+        window,
+        info,
+        kind=mc.basis,
+        component_max_freq=mc.component_max_freq,
+    )
+
+
 def make_solver(
     name: str,
     cfg: ModelConfig,
@@ -84,7 +99,7 @@ def make_solver(
         return engine(st, pan, contact, **integrator, **common)
     if name in ("modal-rk4", "modal-newmark"):
         info: dict = {}
-        basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window, info)
+        basis, omega = config_basis(cfg, cat, window, info)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
         if name == "modal-rk4":
             solver = RK4Solver(st, pan, contact, substeps=sim.rk4_substeps, **common)
