@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args, get_origin
 
 from pydantic import BaseModel, ValidationError
 
@@ -39,7 +40,13 @@ def read_source(path_or_preset: str | Path) -> tuple[dict[str, Any], str]:
     if name in preset_names():
         text, label = _preset_text(name), f"preset {name}"
     elif text_path.is_file():
-        text, label = text_path.read_text("utf-8"), str(text_path)
+        label = str(text_path)
+        try:
+            text = text_path.read_text("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(f"config: {label} is not UTF-8 text (byte {exc.start})") from None
+        except OSError as exc:
+            raise ConfigError(f"config: {label} cannot be read: {exc.strerror}") from None
     else:
         raise ConfigError(
             f"config: '{name}' is neither a preset ({', '.join(preset_names())}) nor a file"
@@ -82,7 +89,9 @@ def _apply(data: dict[str, Any], key: str, value: Any) -> None:
         if model is not None and part not in model.model_fields:
             where = ".".join(parts[:i]) or "the config"
             allowed = ", ".join(model.model_fields)
-            raise ConfigError(f"--set {key}: {where} has no field '{part}' (fields: {allowed})")
+            raise ConfigError(
+                f"--set {key}={value!r}: {where} has no field '{part}' (fields: {allowed})"
+            )
         if is_last:
             node[part] = value
             return
@@ -97,26 +106,153 @@ def _apply(data: dict[str, Any], key: str, value: Any) -> None:
             raise ConfigError(f"--set {key}: '{'.'.join(parts[: i + 1])}' is not a section")
 
 
+#: pydantic's name for one member of a union in an error's location ("float",
+#: "list[constrained-float]", "literal['auto']", ...): not a field, left out of the name shown
+_UNION_MEMBER = re.compile(
+    r"^(float|int|str|bool|none|list\[.*\]|dict\[.*\]|constrained-[\w-]+|literal\[.*\]|"
+    r"function-[\w-]+\[.*\]|nullable\[.*\])$"
+)
+#: error types that only say the input is of another member's type (a union's other choice)
+_MISMATCH = {
+    "float_type",
+    "int_type",
+    "bool_type",
+    "string_type",
+    "list_type",
+    "dict_type",
+    "model_type",
+    "literal_error",
+}
+#: problems shown in full on the one line; the rest are named
+_SHOWN = 3
+
+
+def _split_loc(loc: tuple) -> tuple[str, str | None, str]:
+    """(dotted field name, union member or None, location inside the member) of an error."""
+    head: list[str] = []
+    rest: list[str] = []
+    member = None
+    for i, part in enumerate(loc):
+        target = rest if member is not None else head
+        if isinstance(part, int):
+            target.append(f"[{part}]")
+            continue
+        is_key = i == 1 and loc[0] == "sources"  # a dotted key of [sources], not a field
+        if member is None and not is_key and _UNION_MEMBER.match(part):
+            member = part
+            continue
+        if is_key and "." in part:
+            part = f'"{part}"'
+        target.append(part if i == 0 else f".{part}")
+    return "".join(head), member, "".join(rest)
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, dict):
+        return "{...}"
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _model_at(loc: tuple) -> type[BaseModel] | None:
+    """The config section (model class) at a location, or None where it is not one."""
+    model: Any = ModelConfig
+    for part in loc:
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            field = model.model_fields.get(part) if isinstance(part, str) else None
+            if field is None:
+                return None
+            model = field.annotation
+        elif get_origin(model) in (dict, list):  # [sources] keys, list items
+            model = get_args(model)[-1]
+        else:
+            return None
+    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+
+
+def _describe(err: dict) -> str:
+    """One problem: the field, the value given, what is allowed."""
+    loc = tuple(err["loc"])
+    name, _, inside = _split_loc(loc)
+    name += inside
+    msg = err["msg"].removeprefix("Value error, ")
+    value = err.get("input")
+    if err["type"] == "extra_forbidden":
+        parent = _model_at(loc[:-1])
+        allowed = f" ({', '.join(parent.model_fields)})" if parent is not None else ""
+        where = "section" if len(loc) == 1 else "field"
+        return f"{name} = {_shown(value)}: unknown {where}{allowed}"
+    if err["type"] == "missing":
+        parent = _model_at(loc[:-1])
+        field = parent.model_fields.get(loc[-1]) if parent is not None else None
+        what = f" ({field.description})" if field is not None and field.description else ""
+        return f"{name}: required field is missing{what}"
+    if err["type"] == "value_error" and isinstance(value, dict) or not name:
+        # a check across fields: its message names the fields and their values itself
+        return msg
+    if err["type"] in ("model_type", "dict_type", "model_attributes_type"):
+        section = _model_at(loc)
+        fields = f" of fields ({', '.join(section.model_fields)})" if section is not None else ""
+        msg = f"must be a table{fields}"
+    elif err["type"] == "bool_type":
+        msg += " (true or false, unquoted)"
+    elif err["type"] in _MISMATCH:
+        msg += _limits(loc)
+    return f"{name} = {_shown(value)}: {msg}"
+
+
+def _limits(loc: tuple) -> str:
+    """' (>= 1, <= 1000)': the bounds of the field at loc, for a message on its type."""
+    parent = _model_at(loc[:-1])
+    field = parent.model_fields.get(loc[-1]) if parent is not None else None
+    if field is None:
+        return ""
+    signs = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+    bounds = [
+        f"{signs[k]} {getattr(m, k):g}"
+        for m in field.metadata
+        for k in signs
+        if getattr(m, k, None) is not None
+    ]
+    return f" ({', '.join(bounds)})" if bounds else ""
+
+
+def _merge_union(errors: list[dict]) -> dict:
+    """The members' errors of one union field as one: the member the input was meant for
+    (an error inside it, or a constraint rather than a type mismatch), the others as
+    alternatives."""
+    inside = [e for e in errors if _split_loc(tuple(e["loc"]))[2]]
+    if inside:
+        return inside[0]
+    meant = [e for e in errors if e["type"] not in _MISMATCH] or errors
+    chosen = dict(meant[0])
+    others = [e["msg"].removeprefix("Input should be ") for e in errors if e is not meant[0]]
+    if others:
+        chosen["msg"] = "; or ".join([chosen["msg"], *others])
+    return chosen
+
+
 def format_validation_error(exc: ValidationError) -> str:
-    """One line per problem: field, value given, what is allowed."""
-    lines = []
+    """Every problem on one line: field, value given, what is allowed (the first few in full,
+    the others named)."""
+    problems: list[dict] = []
+    unions: dict[str, list[dict]] = {}
     for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"]
-        if msg.startswith("Value error, "):
-            msg = msg[len("Value error, ") :]
-        if err["type"] == "extra_forbidden":
-            lines.append(f"config error: {loc}: unknown field")
+        name, member, _ = _split_loc(tuple(err["loc"]))
+        if member is None:
+            problems.append(err)
             continue
-        if err["type"] == "missing":
-            lines.append(f"config error: {loc}: required field is missing")
-            continue
-        value = err.get("input")
-        shown = repr(value) if not isinstance(value, dict) else "{...}"
-        lines.append(
-            f"config error: {loc or 'config'} = {shown}: {msg}" if loc else f"config error: {msg}"
-        )
-    return "\n".join(lines)
+        if name not in unions:
+            unions[name] = []
+            problems.append({"union": name})
+        unions[name].append(err)
+    problems = [_merge_union(unions[p["union"]]) if "union" in p else p for p in problems]
+    parts = [_describe(p) for p in problems[:_SHOWN]]
+    line = "config error: " + "; ".join(parts)
+    if len(problems) > _SHOWN:
+        more = [_split_loc(tuple(p["loc"]))[0] or "config" for p in problems[_SHOWN:]]
+        line += f" (and {len(more)} more: {', '.join(more)})"
+    return " ".join(line.split())  # one line, whatever the messages hold
 
 
 def config_from_dict(data: Mapping[str, Any]) -> ModelConfig:
@@ -153,7 +289,10 @@ def load_config(
         _apply(data, key, value)
         if not isinstance(value, Mapping):
             # the preset's source no longer describes this value: say where it came from
-            data.setdefault("sources", {})[key] = {
+            sources = data.setdefault("sources", {})
+            if not isinstance(sources, dict):
+                continue  # not a table: the schema reports it
+            sources[key] = {
                 "source": f"override {key} = {value!r}",
                 "confidence": "choice",
             }

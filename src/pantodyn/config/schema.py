@@ -20,11 +20,23 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from ..linkage import PantographFrame, working_position_problem
 
 PositiveFloat = Annotated[float, Field(gt=0)]
+#: the most elements per wire a model may have (1000 spans of 55 m at 0.125 m take 440 000):
+#: beyond it the build would exhaust the memory before anything is said
+MAX_ELEMENTS = 1_000_000
+
+
+def _brief(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 class _Section(BaseModel):
-    # no inf/nan anywhere: every number of a model is a finite physical quantity
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+    # no inf/nan anywhere: every number of a model is a finite physical quantity; strict: a
+    # value of the wrong type is refused, not converted (true is not 1 span, "5" not 5 N; an
+    # integer is still a valid float)
+    model_config = ConfigDict(
+        extra="forbid", validate_assignment=True, allow_inf_nan=False, strict=True
+    )
 
 
 class Meta(_Section):
@@ -92,7 +104,7 @@ class Line(_Section):
         if pos and (pos[0] <= 0 or pos[-1] >= shortest):
             raise ValueError(
                 f"line.dropper_positions = {pos}: must lie strictly inside the shortest span "
-                f"(0, {shortest:g}) m"
+                f"(0, {shortest:g}) m of line.span_length"
             )
         if self.presag.kind == "parabolic" and self.presag.between == "end-droppers":
             if len(pos) < 2:
@@ -276,8 +288,14 @@ class Frame(_Section):
         # geometry, pantodyn.linkage, below the config: no physics is imported)
         problem = working_position_problem(self.linkage(), math.radians(self.rising_angle_deg))
         if problem is not None:
+            given = ", ".join(
+                f"{k} = {getattr(self, k):g}"
+                for k in type(self).model_fields
+                if k != "rising_angle_deg"
+            )
             raise ValueError(
-                f"pantograph.frame.rising_angle_deg = {self.rising_angle_deg:g}: {problem}"
+                f"pantograph.frame.rising_angle_deg = {self.rising_angle_deg:g}: {problem} "
+                f"(pantograph.frame: {given})"
             )
         return self
 
@@ -312,12 +330,12 @@ class Pantograph(_Section):
     def _lengths(self):
         n = len(self.masses)
         if n < 1:
-            raise ValueError("pantograph.masses: give at least one mass")
+            raise ValueError("pantograph.masses = []: give at least one mass")
         for name in ("stiffness", "damping"):
             vals = getattr(self, name)
             if len(vals) != n:
                 raise ValueError(
-                    f"pantograph.{name} has {len(vals)} values: needs {n}, one per mass"
+                    f"pantograph.{name} = {vals} has {len(vals)} values: needs {n}, one per mass"
                 )
             if any(v < 0 for v in vals):
                 raise ValueError(f"pantograph.{name} = {vals}: values must be >= 0")
@@ -513,3 +531,28 @@ class ModelConfig(_Section):
         default_factory=dict,
         description="source and confidence of each value, keyed by its dotted name",
     )
+
+    @model_validator(mode="after")
+    def _mesh_fits_the_line(self):
+        line, h = self.line, self.mesh.element_length
+        pos, lengths = line.dropper_positions, line.span_lengths
+        # the elements end at every mast and dropper: an element_length above the shortest
+        # bay would not be the mesh's, and the run's checks (steps per element) rely on it
+        bays = [pos[0], *(b - a for a, b in zip(pos, pos[1:], strict=False))]
+        bays.append(min(lengths) - pos[-1])
+        shortest = min(bays)
+        if h > shortest * (1.0 + 1e-12):
+            raise ValueError(
+                f"mesh.element_length = {h:g}: longer than the shortest dropper bay "
+                f"{shortest:g} m (line.dropper_positions, line.span_length); the elements end at "
+                f"every mast and dropper, give mesh.element_length <= {shortest:g} m"
+            )
+        per_wire = (sum(lengths) + 2.0 * self.ends.extension) / h
+        if per_wire > MAX_ELEMENTS:
+            raise ValueError(
+                f"mesh.element_length = {h:g}: line.span_length = {_brief(line.span_length)} "
+                f"over line.spans = {line.spans} ({sum(lengths):g} m) and ends.extension = "
+                f"{self.ends.extension:g} m at each end would take {per_wire:.3g} elements per "
+                f"wire; at most {MAX_ELEMENTS:.0e} are allowed (a coarser mesh or a shorter line)"
+            )
+        return self

@@ -281,34 +281,75 @@ def test_bad_value_names_field_and_value_on_one_line(overrides, needles):
         assert needle in msg, f"{needle!r} not in {msg!r}"
 
 
-# A bad item of span_length (a float-or-list union) is reported once per union member by
-# pydantic: two lines for one problem. Left out here; reported as a rough edge.
-@pytest.mark.parametrize(
-    "overrides",
-    [v[0] for k, v in BAD_VALUES.items() if k != "span-length-negative-item"],
-    ids=[k for k in BAD_VALUES if k != "span-length-negative-item"],
-)
+# A bad item of span_length (a float-or-list union) was reported once per union member by
+# pydantic (two lines for one problem); the loader now reports the member the value was meant for
+@pytest.mark.parametrize("overrides", [v[0] for v in BAD_VALUES.values()], ids=BAD_VALUES.keys())
 def test_one_problem_gives_one_line(overrides):
     with pytest.raises(ConfigError) as info:
         load_config("en50318-2002", overrides)
     assert len(str(info.value).splitlines()) == 1, str(info.value)
 
 
-def test_several_problems_give_one_line_each():
+@pytest.mark.parametrize(
+    "overrides, needles",
+    [
+        (
+            ["line.spans=3", "analysis.spans=[]", "line.span_length=[55, -1, 55]"],
+            ["line.span_length[1] = -1", "greater than 0"],
+        ),
+        (["line.span_length=nan"], ["line.span_length = nan", "finite number", "list"]),
+        (["line.span_length=[[1, 2]]"], ["line.span_length[0] = [1, 2]", "valid number"]),
+        (["simulation.rk4_substeps=0"], ["simulation.rk4_substeps = 0", ">= 1", "'auto'"]),
+        (["simulation.rk4_substeps='x'"], ["simulation.rk4_substeps = 'x'", "'auto'"]),
+    ],
+    ids=["list-item", "nan", "nested-list", "substeps-zero", "substeps-text"],
+)
+def test_a_union_field_gives_one_line_for_the_member_meant(overrides, needles):
+    with pytest.raises(ConfigError) as info:
+        load_config("en50318-2002", overrides)
+    msg = str(info.value)
+    assert len(msg.splitlines()) == 1, msg
+    for needle in needles:
+        assert needle.replace(">= 1", "greater than or equal to 1") in msg, msg
+
+
+def test_several_problems_give_one_line_naming_each():
     with pytest.raises(ConfigError) as info:
         load_config(
             "en50318-2002",
             ["messenger.tension=-5", "mesh.element_length=0", "droppers.compression_ratio=2"],
         )
     lines = str(info.value).splitlines()
-    assert len(lines) == 3
+    assert len(lines) == 1
     for field in ("messenger.tension", "mesh.element_length", "droppers.compression_ratio"):
-        assert sum(field in line for line in lines) == 1
+        assert lines[0].count(field) == 1, lines[0]
+
+
+def test_many_problems_show_the_first_three_and_name_the_rest():
+    bad = [f"{k}=-1" for k in ("messenger.tension", "messenger.linear_mass", "mesh.element_length")]
+    bad += ["contact_wire.tension=-1", "contact_wire.linear_mass=-1"]
+    with pytest.raises(ConfigError) as info:
+        load_config("en50318-2002", bad)
+    msg = str(info.value)
+    assert len(msg.splitlines()) == 1
+    assert msg.count("Input should be") == 3 and "(and 2 more: " in msg, msg
+
+
+@pytest.mark.parametrize(
+    "value, needle",
+    [("true", "line.spans = True"), ('"5"', "line.spans = '5'"), ("5.0", "line.spans = 5.0")],
+)
+def test_a_value_of_the_wrong_type_is_refused_not_converted(value, needle):
+    with pytest.raises(ConfigError) as info:
+        load_config("en50318-2002", [f"line.spans={value}"])
+    assert needle in str(info.value) and "valid integer (>= 1, <= 1000)" in str(info.value)
 
 
 def test_config_from_dict_reports_unknown_and_missing_fields():
-    with pytest.raises(ConfigError, match="line.span: unknown field"):
+    with pytest.raises(ConfigError, match=r"line.span = 3: unknown field \(spans, span_length, "):
         config_from_dict({"line": {"span": 3}})
+    with pytest.raises(ConfigError, match=r"wires = \{...\}: unknown section \(meta, line, "):
+        config_from_dict({"wires": {"tension": 3}})
     with pytest.raises(ConfigError, match="messenger.tension: required field is missing"):
         config_from_dict({"messenger": {"linear_mass": 1.0, "bending_stiffness": 1.0}})
 
@@ -332,3 +373,36 @@ def test_an_override_replaces_the_source_of_its_value():
     assert (
         cfg.sources["messenger.tension"] == load_config("en50318-2002").sources["messenger.tension"]
     )
+
+
+def test_a_file_that_is_not_utf8_is_one_line(tmp_path):
+    # was an internal error (UnicodeDecodeError, exit 3)
+    path = tmp_path / "line.toml"
+    path.write_bytes(b"\xff\xfe[line]\n")
+    with pytest.raises(ConfigError, match="is not UTF-8 text") as info:
+        load_config(str(path))
+    assert str(path) in str(info.value) and len(str(info.value).splitlines()) == 1
+
+
+def test_an_override_on_a_config_whose_sources_is_not_a_table_is_one_line():
+    # was an internal error (TypeError: 'int' object does not support item assignment)
+    with pytest.raises(ConfigError, match=r"sources = 1: must be a table"):
+        load_config("en50318-2002", ["sources=1", "line.spans=3"])
+
+
+@pytest.mark.parametrize(
+    "overrides, needles",
+    [
+        (["mesh.element_length=5"], ["mesh.element_length = 5", "shortest dropper bay 4.5 m"]),
+        (["ends.extension=1e308"], ["mesh.element_length = 0.125", "elements per wire"]),
+        (["line.spans=1000", "mesh.element_length=0.05"], ["1.1e+06 elements per wire"]),
+    ],
+    ids=["element-longer-than-a-bay", "extension-huge", "too-many-elements"],
+)
+def test_a_mesh_that_does_not_fit_the_line_is_refused(overrides, needles):
+    with pytest.raises(ConfigError) as info:
+        load_config("en50318-2002", overrides)
+    msg = str(info.value)
+    assert len(msg.splitlines()) == 1
+    for needle in needles:
+        assert needle in msg, msg
