@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import analysis_window, centred_step_means, lowpass, statistics_from_record
+from .catenary.geometry import line_geometry
 from .config import ConfigError, ModelConfig, load_config
 from .constants import KMH
 from .contact import CompatibilityContact, PenaltyContact
@@ -26,6 +27,37 @@ from .version import __version__
 #: wire's curvature under the head enters the force, and it jumps at every node; at 5 steps per
 #: element the contact chatters even with the presets' damped Newmark (docs/dynamics.md)
 MIN_STEPS_PER_ELEMENT = {"compatibility": 10, "penalty": 2}
+#: compatibility imposed by a Lagrange multiplier with (nearly) no numerical damping -- the
+#: trapezoidal rule (Newmark gamma = 1/2, HHT alpha = 0) up to less than the presets' gamma =
+#: 0.55 / alpha = -0.05 -- chatters at the step/element ratios measured: the held mass of
+#: tests/verification/test_dynamics_mass_contact.py (strict xfail _LAGRANGE_CHATTER) loses
+#: contact 436 times at 10 steps per element with gamma = 1/2 on h = 0.125 m (71 at 12, none
+#: from 16), 323 times at 16 on h = 0.0625 m (none from 20), and at 10 steps on h = 0.125 m
+#: still 68 times with gamma = 0.52 and 25 with alpha = -0.03 (none at gamma = 0.53, alpha =
+#: -0.04); the wire of test_dynamics_energy.py (_LAGRANGE_WIRE) 14 times at 8. Below this
+#: numerical damping (gamma - 1/2, or -alpha) such runs need LAGRANGE_UNDAMPED_MIN_STEPS
+LAGRANGE_MIN_DAMPING = 0.05
+#: the most time steps a run may take: its records (about 20 numbers a step) must fit in memory
+MAX_STEPS = 50_000_000
+LAGRANGE_UNDAMPED_MIN_STEPS = 20
+
+
+def resolve_run(
+    config: str | Path | ModelConfig,
+    speed_kmh: float | None = None,
+    solver: str | None = None,
+    contact: str | None = None,
+) -> ModelConfig:
+    """The config a :func:`simulate` call with these arguments runs, checked by
+    :func:`check_run` (everything that can be checked before the line is built).
+
+    Raises
+    ------
+    ConfigError — one line naming the field, the value and what is allowed
+    """
+    cfg = _resolve(config, speed_kmh, solver, contact)
+    check_run(cfg)
+    return cfg
 
 
 def _resolve(config, speed_kmh, solver, contact) -> ModelConfig:
@@ -76,6 +108,7 @@ def check_run(cfg: ModelConfig) -> None:
             f"{h:g} m at {sim.speed_kmh:g} km/h (with {cfg.contact.law} contact the head must "
             f"take at least {steps} steps per element: dt <= {h / steps / v:.3g} s)"
         )
+    _check_lagrange_chatter(cfg, v, h)
     if cfg.contact.law == "compatibility" and min(cw.bending_stiffness, 1e300) <= 0.0:
         raise ConfigError(
             "contact_wire.bending_stiffness = 0: the compatibility contact law needs EI > 0 "
@@ -86,13 +119,91 @@ def check_run(cfg: ModelConfig) -> None:
     uplift = cfg.pantograph.static_uplift_force + a * s * s + b * s + c0
     if uplift <= 0.0:
         raise ConfigError(
-            f"pantograph: the uplift force at {s:g} km/h is {uplift:.2f} N; the pantograph "
-            "would never touch the wire (static_uplift_force + aerodynamic must be > 0)"
+            f"pantograph.aerodynamic = {cfg.pantograph.aerodynamic} with "
+            f"pantograph.static_uplift_force = {cfg.pantograph.static_uplift_force:g}: the "
+            f"uplift force at {s:g} km/h is {uplift:.4g} N; the pantograph would never touch "
+            "the wire (static_uplift_force + a v^2 + b v + c must be > 0)"
+        )
+    nyquist = 0.5 / sim.time_step
+    if cfg.analysis.cutoff_hz >= nyquist:
+        raise ConfigError(
+            f"analysis.cutoff_hz = {cfg.analysis.cutoff_hz:g}: at or above the Nyquist frequency "
+            f"{nyquist:g} Hz of simulation.time_step = {sim.time_step:g} s; must be below it"
         )
     n = cfg.line.spans
     if any(not 1 <= k <= n for k in cfg.analysis.spans):
-        raise ConfigError(f"analysis.spans = {cfg.analysis.spans}: spans are 1..{n}")
+        raise ConfigError(
+            f"analysis.spans = {cfg.analysis.spans}: must be span numbers of the line, 1..{n} "
+            f"(line.spans = {n})"
+        )
+    x_start, x_end, _ = run_extent(cfg)
+    steps = (x_end - x_start) / v / sim.time_step
+    if steps > MAX_STEPS:
+        raise ConfigError(
+            f"simulation.time_step = {sim.time_step:g} s: the run of {x_end - x_start:g} m at "
+            f"simulation.speed_kmh = {sim.speed_kmh:g} would take {steps:.3g} steps; at most "
+            f"{MAX_STEPS:.0e} (a larger step, a higher speed or a shorter run)"
+        )
     friction_factor(cfg)
+
+
+def _check_lagrange_chatter(cfg: ModelConfig, v: float, h: float) -> None:
+    """Refuse compatibility by a Lagrange multiplier with less numerical damping than
+    LAGRANGE_MIN_DAMPING at fewer than LAGRANGE_UNDAMPED_MIN_STEPS steps per element."""
+    sim = cfg.simulation
+    if cfg.contact.law != "compatibility" or cfg.contact.formulation != "lagrange":
+        return
+    if sim.solver == "modal-rk4":  # always eliminates the head (the seed's method)
+        return
+    hht = sim.integrator == "hht-alpha"
+    damping = -sim.hht_alpha if hht else sim.newmark_gamma - 0.5
+    steps = h / (v * sim.time_step)
+    if damping >= LAGRANGE_MIN_DAMPING - 1e-12 or steps >= LAGRANGE_UNDAMPED_MIN_STEPS:
+        return
+    given = f"hht_alpha = {sim.hht_alpha:g}" if hht else f"newmark_gamma = {sim.newmark_gamma:g}"
+    raise ConfigError(
+        f"simulation.{given}: with compatibility contact by a Lagrange multiplier, numerical "
+        f"damping below gamma = 0.55 / alpha = -0.05 makes the contact chatter below "
+        f"{LAGRANGE_UNDAMPED_MIN_STEPS} steps per element (here {steps:.3g}; measured: gamma "
+        f"= 1/2 loses contact 436 times at 10 steps on h = 0.125 m and 323 times at 16 on "
+        f"h = 0.0625 m, tests/verification/test_dynamics_mass_contact.py); give "
+        f"simulation.integrator = 'hht-alpha' with hht_alpha <= -0.05, newmark_gamma >= "
+        f"0.55, contact.formulation = 'elimination', or "
+        f"simulation.time_step <= {h / (LAGRANGE_UNDAMPED_MIN_STEPS * v):.3g} s "
+        f"({LAGRANGE_UNDAMPED_MIN_STEPS} steps per element)"
+    )
+
+
+def run_extent(cfg: ModelConfig) -> tuple[float, float, tuple[float, float]]:
+    """Where the run starts and ends [m] and its analysis section, from the line's geometry
+    (no FE); raises ConfigError naming the field when they do not fit the line or each other."""
+    geom = line_geometry(cfg)
+    sim = cfg.simulation
+    x_start = float(geom.support_x[0] if sim.start_x is None else sim.start_x)
+    x_end = float(geom.support_x[-1] if sim.end_x is None else sim.end_x)
+    for name, x in (("simulation.start_x", x_start), ("simulation.end_x", x_end)):
+        if not geom.x_start <= x <= geom.x_end:
+            raise ConfigError(
+                f"{name} = {x:g}: must lie on the line [{geom.x_start:g}, {geom.x_end:g}] m"
+            )
+    if x_end <= x_start:
+        raise ConfigError(
+            f"simulation.end_x = {x_end:g}: must lie beyond simulation.start_x = {x_start:g} m "
+            "(the pantograph runs toward +x)"
+        )
+    try:
+        window = analysis_window(geom.support_x, cfg.analysis.spans)
+    except ValueError as exc:
+        raise ConfigError(
+            f"analysis.spans = {cfg.analysis.spans}: {exc}; give contiguous span numbers in "
+            f"1..{geom.n_spans}, each once"
+        ) from None
+    if window[0] < x_start or window[1] > x_end:
+        raise ConfigError(
+            f"analysis.spans = {cfg.analysis.spans}: the section {window[0]:g}..{window[1]:g} m "
+            f"is not inside the run {x_start:g}..{x_end:g} m (simulation.start_x / end_x)"
+        )
+    return x_start, x_end, window
 
 
 def simulate(
@@ -119,8 +230,7 @@ def simulate(
     StaticsError — a line that cannot hold its design profile
     SimulationError — a numerical blow-up
     """
-    cfg = _resolve(config, speed_kmh, solver, contact)
-    check_run(cfg)
+    cfg = resolve_run(config, speed_kmh, solver, contact)
     timings = {}
     t0 = time.perf_counter()
     cat = build_catenary(cfg)
@@ -128,19 +238,7 @@ def simulate(
     geom = cat.geometry
     sim = cfg.simulation
     v = sim.speed_kmh * KMH
-    x_start = geom.support_x[0] if sim.start_x is None else sim.start_x
-    x_end = geom.support_x[-1] if sim.end_x is None else sim.end_x
-    for name, x in (("simulation.start_x", x_start), ("simulation.end_x", x_end)):
-        if not geom.x_start <= x <= geom.x_end:
-            raise ConfigError(
-                f"{name} = {x:g}: must lie on the line [{geom.x_start:g}, {geom.x_end:g}] m"
-            )
-    window = analysis_window(geom.support_x, cfg.analysis.spans)
-    if window[0] < min(x_start, x_end) or window[1] > max(x_start, x_end):
-        raise ConfigError(
-            f"analysis.spans = {cfg.analysis.spans}: the section {window[0]:g}..{window[1]:g} m "
-            f"is not inside the run {x_start:g}..{x_end:g} m (simulation.start_x / end_x)"
-        )
+    x_start, x_end, window = run_extent(cfg)
     pan = lumped_pantograph(cfg.pantograph, sim.speed_kmh)
     c = friction_factor(cfg)
     law = (
@@ -156,7 +254,6 @@ def simulate(
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     timings["basis_s"] = time.perf_counter() - t0
-
     n_steps = int(np.ceil(engine.t_end / engine.dt - 1e-9))
     n_rec = n_steps + 1
     n_sup = len(geom.support_x)
@@ -208,20 +305,23 @@ def simulate(
 
     t0 = time.perf_counter()
     an = cfg.analysis
-    filtered = lowpass(rec_t, centred_step_means(rec_m), an.cutoff_hz, an.filter_order)
-    stats = statistics_from_record(
-        rec_t,
-        position,
-        rec_f,
-        rec_c,
-        rec_u,
-        geom.support_x,
-        spans=an.spans,
-        cutoff_hz=an.cutoff_hz,
-        order=an.filter_order,
-        loss_threshold=an.loss_threshold,
-        step_mean=rec_m,
-    )
+    try:
+        filtered = lowpass(rec_t, centred_step_means(rec_m), an.cutoff_hz, an.filter_order)
+        stats = statistics_from_record(
+            rec_t,
+            position,
+            rec_f,
+            rec_c,
+            rec_u,
+            geom.support_x,
+            spans=an.spans,
+            cutoff_hz=an.cutoff_hz,
+            order=an.filter_order,
+            loss_threshold=an.loss_threshold,
+            step_mean=rec_m,
+        )
+    except ValueError as exc:  # a record the filter or the statistics cannot take
+        raise SimulationError(f"post-processing the contact force: {exc}") from None
     timings["post_s"] = time.perf_counter() - t0
     settings = {
         "solver": sim.solver,
@@ -274,4 +374,10 @@ def simulate(
     )
 
 
-__all__ = ["SimulationError", "check_run", "simulate"]
+__all__ = [
+    "SimulationError",
+    "check_run",
+    "resolve_run",
+    "run_extent",
+    "simulate",
+]

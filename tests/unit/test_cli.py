@@ -395,8 +395,9 @@ def test_usage_errors_exit_2(capsys, args):
         cli.main(args)
     assert info.value.code == 2
     _, err = capsys.readouterr()
-    assert "usage: pantodyn" in err
-    assert "Traceback" not in err
+    # one line, as every bad input: the error, and where the allowed options are listed
+    line = _assert_one_line_error(err)
+    assert line.startswith("pantodyn") and ": error: " in line and "--help" in line
 
 
 def test_an_internal_error_is_one_line_unless_debugging(capsys, monkeypatch):

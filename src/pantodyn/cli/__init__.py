@@ -1,12 +1,12 @@
-"""Command-line interface: ``pantodyn presets | show | statics | modes | run | validate | frame |
-plot | sweep | study``.
+"""Command-line interface: ``pantodyn presets | show | check | statics | modes | run | validate |
+frame | plot | sweep | study``.
 
 Every command that reads a model takes a preset name or a TOML path, ``--set a.b=value``
-(repeatable) and ``--json``. Bad input gets one line per problem on stderr and exit code 2.
+(repeatable) and ``--json``. Bad input gets one line on stderr and exit code 2.
 
 The package holds `main` and `COMMANDS` (each command's name to its function); the parser
 is in `.parser`, the shared output and errors in `.common`, and the commands in `.model`
-(presets, show, statics, modes), `.run` (run, validate), `.frame`, `.plot` and `.sweep`
+(presets, show, statics, modes), `.run` (run, validate, check), `.frame`, `.plot` and `.sweep`
 (sweep, study). The commands import their heavy modules (simulation, plotting, solvers)
 when they run, not here.
 """
@@ -22,7 +22,7 @@ from .frame import cmd_frame
 from .model import cmd_modes, cmd_presets, cmd_show, cmd_statics
 from .parser import build_parser
 from .plot import cmd_plot
-from .run import cmd_run, cmd_validate
+from .run import cmd_check, cmd_run, cmd_validate
 from .sweep import cmd_study, cmd_sweep
 
 __all__ = [
@@ -44,6 +44,7 @@ COMMANDS = {
     "modes": cmd_modes,
     "run": cmd_run,
     "validate": cmd_validate,
+    "check": cmd_check,
     "plot": cmd_plot,
     "frame": cmd_frame,
     "sweep": cmd_sweep,
@@ -58,21 +59,26 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except ConfigError as exc:
-        sys.stderr.write(f"{exc}\n")
+        _say(f"{exc}")
         return EXIT_BAD_INPUT
     except UserError as exc:
-        sys.stderr.write(f"error: {exc}\n")
+        _say(f"error: {exc}")
         return EXIT_BAD_INPUT
     except (StaticsError, SimulationError) as exc:
-        sys.stderr.write(f"error: {exc}\n")
+        _say(f"error: {exc}")
         return EXIT_FAILED
     except BrokenPipeError:  # e.g. piped into head
         return 0
     except Exception as exc:  # a bug: say so in one line; the traceback on request
         if os.environ.get("PANTODYN_DEBUG"):
             raise
-        sys.stderr.write(
+        _say(
             f"internal error: {type(exc).__name__}: {exc} "
-            "(set PANTODYN_DEBUG=1 for the traceback, and please report it)\n"
+            "(set PANTODYN_DEBUG=1 for the traceback, and please report it)"
         )
         return EXIT_INTERNAL
+
+
+def _say(message: str) -> None:
+    """A failure on stderr as exactly one line, whatever the message holds."""
+    sys.stderr.write(" ".join(message.split()) + "\n")

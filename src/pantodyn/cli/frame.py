@@ -12,6 +12,9 @@ from rich.table import Table
 from ..config import load_config
 from .common import UserError, _console, _print_json, _write_plot
 
+#: the most angles one --theta range may ask for
+MAX_ANGLES = 10_000
+
 
 def _parse_theta(spec: str | None, default_deg: float) -> list[float]:
     """Rising angles [deg] from --theta: one value or start:stop:count (inclusive)."""
@@ -19,7 +22,7 @@ def _parse_theta(spec: str | None, default_deg: float) -> list[float]:
         return [default_deg]
     usage = (
         f"--theta = {spec!r}: give a rising angle in degrees (e.g. 45) or start:stop:count "
-        "(e.g. 10:50:41), angles in (0, 90)"
+        f"(e.g. 10:50:41), angles in (0, 90), count 1..{MAX_ANGLES}"
     )
     parts = spec.split(":")
     try:
@@ -27,7 +30,7 @@ def _parse_theta(spec: str | None, default_deg: float) -> list[float]:
             values = [float(parts[0])]
         elif len(parts) == 3:
             count = int(parts[2])
-            if count < 1:
+            if not 1 <= count <= MAX_ANGLES:
                 raise ValueError
             start, stop = float(parts[0]), float(parts[1])
             values = [start + (stop - start) * k / max(count - 1, 1) for k in range(count)]

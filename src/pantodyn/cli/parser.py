@@ -26,13 +26,31 @@ def _add_model_args(p: argparse.ArgumentParser, json_flag: bool = True) -> None:
         p.add_argument("--json", action="store_true", help="print machine-readable JSON")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser with its usage errors on one line (the option, the value, and where
+    the allowed ones are listed), exit code 2 as before."""
+
+    def error(self, message: str):
+        line = " ".join(message.split())
+        self.exit(2, f"{self.prog}: error: {line} (allowed: see '{self.prog} --help')\n")
+
+    def parse_args(self, args=None, namespace=None):
+        # arguments no command knows are reported by that command (its --help lists them)
+        parsed, extra = self.parse_known_args(args, namespace)
+        if extra:
+            command = self.commands.get(getattr(parsed, "command", None), self)
+            command.error(f"unrecognized arguments: {' '.join(extra)}")
+        return parsed
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pantodyn",
         description="Pantograph-catenary dynamic interaction: catenary model, statics, modes.",
     )
     parser.add_argument("--version", action="version", version=f"pantodyn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.commands = sub.choices  # name -> the command's parser
 
     p = sub.add_parser("presets", help="list the built-in models with their source")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")
@@ -84,6 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="speeds to check, from the standard's table (default: 250,300)",
     )
     p.add_argument("-o", "--out", metavar="DIR", help="also write each run's result.nc here")
+
+    p = sub.add_parser(
+        "check", help="check a model and its run settings without building anything (fast)"
+    )
+    _add_model_args(p)
+    _add_run_args(p)
 
     p = sub.add_parser(
         "frame", help="pantograph frame: head path and friction transfer coefficient A/M"

@@ -1,10 +1,14 @@
-"""The simulation commands: ``run`` and ``validate`` (EN 50318:2002).
+"""The simulation commands: ``run``, ``validate`` (EN 50318:2002) and ``check``.
 
-Both go through `_simulate`, which runs one pantograph passage with a progress bar
-on stderr (none with ``--quiet`` or ``--json``).
+``run`` and ``validate`` go through `_simulate`, which runs one pantograph passage with a
+progress bar on stderr (none with ``--quiet`` or ``--json``); ``check`` makes every check a run
+makes before the line is built, and builds nothing.
 """
 
 from __future__ import annotations
+
+import math
+import sys
 
 from rich.console import Console
 
@@ -116,11 +120,11 @@ def cmd_validate(args) -> int:
         speeds = [float(s) for s in args.speeds.split(",") if s.strip()]
     except ValueError:
         raise UserError(f"--speeds = {args.speeds!r}: give speeds in km/h like 250,300") from None
-    bad = [s for s in speeds if int(s) not in EN50318_2002 or s != int(s)]
+    bad = [s for s in speeds if not math.isfinite(s) or s != int(s) or int(s) not in EN50318_2002]
     if bad or not speeds:
         raise UserError(
-            f"--speeds = {args.speeds!r}: EN 50318:2002 gives ranges at "
-            f"{', '.join(str(k) for k in EN50318_2002)} km/h only"
+            f"--speeds = {args.speeds!r}: allowed {', '.join(str(k) for k in EN50318_2002)} "
+            "km/h, comma-separated (EN 50318:2002 gives ranges at these speeds only)"
         )
     by_speed = {}
     for speed in speeds:
@@ -159,3 +163,29 @@ def cmd_validate(args) -> int:
     n_fail = sum(not c["pass"] for c in cells)
     con.print("all cells PASS" if passed else f"{n_fail} of {len(cells)} cells FAIL")
     return 0 if passed else EXIT_FAILED
+
+
+def cmd_check(args) -> int:
+    from ..simulation import resolve_run
+
+    cfg = load_config(args.config, args.overrides)
+    cfg = resolve_run(cfg, speed_kmh=args.speed, solver=args.solver, contact=args.contact)
+    sim, line = cfg.simulation, cfg.line
+    summary = {
+        "config": cfg.meta.name,
+        "ok": True,
+        "speed_kmh": sim.speed_kmh,
+        "solver": sim.solver,
+        "contact_law": cfg.contact.law,
+        "spans": line.spans,
+        "length_m": float(sum(line.span_lengths)),
+    }
+    if args.json:
+        _print_json(summary)
+        return 0
+    sys.stdout.write(
+        f"ok: {cfg.meta.name} at {sim.speed_kmh:g} km/h, {sim.solver}, {cfg.contact.law} "
+        f"contact, {line.spans} spans ({summary['length_m']:g} m): every check before the "
+        "build passes (nothing was built)\n"
+    )
+    return 0
