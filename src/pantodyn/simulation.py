@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ from .fem.model import build_catenary
 from .pantograph.lumped import lumped_pantograph
 from .results import Result
 from .solvers.base import SimulationError
-from .solvers.registry import SOLVERS, make_solver
+from .solvers.registry import SOLVERS, CompiledLoopUnavailable, make_solver
 from .solvers.structure import matvec
 from .version import __version__
 
@@ -254,6 +255,15 @@ def simulate(
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     timings["basis_s"] = time.perf_counter() - t0
+    refusal = getattr(engine, "compiled_refusal", None)
+    if refusal is not None:  # asked for (simulation.compiled = true) and not possible: say so
+        warnings.warn(
+            "simulation.compiled = true, but the time loop runs in Python (the same results "
+            f"to round-off, slower): {refusal}",
+            CompiledLoopUnavailable,
+            stacklevel=2,
+        )
+
     n_steps = int(np.ceil(engine.t_end / engine.dt - 1e-9))
     n_rec = n_steps + 1
     n_sup = len(geom.support_x)
@@ -345,6 +355,8 @@ def simulate(
         "n_free_dof": int(len(cat.free)),
         "basis_size": int(getattr(engine, "basis_size", engine.structure.n)),
         "time_loop": "compiled" if hasattr(engine, "run_recorded") else "python",
+        # why the compiled loop was not used although asked for (None: used, or not asked)
+        "time_loop_refusal": refusal,
         # modal-rk4: the RK4 sub-steps per time step it ran, and the stable step they keep to
         "rk4_substeps": int(engine.substeps) if hasattr(engine, "substeps") else None,
         "rk4_stable_step_s": float(engine.stable_step) if hasattr(engine, "stable_step") else None,
@@ -375,6 +387,7 @@ def simulate(
 
 
 __all__ = [
+    "CompiledLoopUnavailable",
     "SimulationError",
     "check_run",
     "resolve_run",

@@ -89,6 +89,7 @@ def test_rk4_run_records_its_substeps(tiny_result):
         "modal.max_freq=400",
         "simulation.time_step=4e-3",
         "simulation.speed_kmh=50",  # 10 steps per element at 4 ms
+        "simulation.compiled=false",  # RK4 has no compiled loop: asked for the Python one
     ]
     s = simulate(pantodyn.load_config("en50318-2002", rk4)).solver_settings
     assert s["integrator"] == "rk4"

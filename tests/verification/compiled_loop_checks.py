@@ -52,7 +52,7 @@ def run_pair(base, extra):
     runs = {}
     for compiled in (True, False):
         cfg = pantodyn.load_config(
-            "en50318-2002", base + extra + [f"simulation.compiled={compiled}"]
+            "en50318-2002", base + extra + [f"simulation.compiled={str(compiled).lower()}"]
         )
         runs[compiled] = simulate(cfg)
     return runs[True], runs[False]

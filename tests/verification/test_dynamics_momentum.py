@@ -147,7 +147,9 @@ def test_mean_force_does_not_depend_on_the_mesh(runs):
 def test_penalty_contact_has_no_impulses():
     cfg = pantodyn.load_config(
         "en50318-2002",
-        BASE + ["contact.law=penalty", "simulation.start_x=50", "simulation.end_x=115"],
+        BASE
+        + ["contact.law=penalty", "simulation.start_x=50", "simulation.end_x=115"]
+        + ["simulation.compiled=false"],  # penalty has no compiled loop: the Python one, asked
     )
     r = simulate(cfg)
     assert not np.any(r.contact_impulse)

@@ -14,14 +14,23 @@ after an impact, whose round-off the case itself amplifies
 
 from __future__ import annotations
 
+import re
+import warnings
+
+# numba is a dependency and these tests are the compiled loop's: without it they must fail,
+# not skip (a missing numba would otherwise pass CI with every run on the Python loop)
+import numba  # noqa: F401
 import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
 import pantodyn
+from pantodyn.linalg.banded import common_band
 from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
+from pantodyn.solvers.compiled import band
+from pantodyn.solvers.registry import CompiledLoopUnavailable
 from tolerances import COMPILED_LOOP_RTOL, EPS
 
 # the pairwise tests shared with the other compiled-loop module, run here on this module's pair
@@ -41,10 +50,6 @@ from .compiled_loop_checks import (  # noqa: F401
     test_statistics_agree,
     test_the_run_exercises_events_and_slack_droppers,
 )
-
-pytest.importorskip("numba")
-from pantodyn.linalg.banded import common_band  # noqa: E402
-from pantodyn.solvers.compiled import band  # noqa: E402
 
 BASE = [
     "line.spans=2",
@@ -145,7 +150,11 @@ def test_a_runaway_reports_the_same_error():
     for compiled in (True, False):
         cfg = pantodyn.load_config(
             "en50318-2002",
-            BASE + ["pantograph.static_uplift_force=1e7", f"simulation.compiled={compiled}"],
+            BASE
+            + [
+                "pantograph.static_uplift_force=1e7",
+                f"simulation.compiled={str(compiled).lower()}",
+            ],
         )
         with pytest.raises(SimulationError) as info:
             simulate(cfg)
@@ -165,7 +174,9 @@ def test_a_non_finite_state_reports_the_same_error(monkeypatch):
     monkeypatch.setattr(Solver, "initial_state", poisoned)
     out = []
     for compiled in (True, False):
-        cfg = pantodyn.load_config("en50318-2002", BASE + [f"simulation.compiled={compiled}"])
+        cfg = pantodyn.load_config(
+            "en50318-2002", BASE + [f"simulation.compiled={str(compiled).lower()}"]
+        )
         with pytest.raises(SimulationError) as info:
             simulate(cfg)
         out.append(str(info.value))
@@ -174,18 +185,28 @@ def test_a_non_finite_state_reports_the_same_error(monkeypatch):
 
 
 @pytest.mark.parametrize(
-    "extra",
+    "extra, refusal",
     [
-        ["simulation.compiled=false"],
-        ["contact.formulation='elimination'"],
-        ["contact.law='penalty'"],
+        (["simulation.compiled=false"], None),
+        (["contact.formulation='elimination'"], "contact.formulation = 'elimination'"),
+        (["contact.law='penalty'"], "contact.law = 'penalty'"),
     ],
 )
-def test_unsupported_cases_fall_back_to_the_python_loop(extra):
+def test_unsupported_cases_fall_back_to_the_python_loop(extra, refusal):
+    """As test_fastmodal.py's: the Python loop, and a case that asked for the compiled one is
+    told why it cannot have it, once."""
     cfg = pantodyn.load_config(
         "en50318-2002", BASE + extra + ["analysis.spans=[1]", "simulation.end_x=56.0"]
     )
-    assert simulate(cfg).solver_settings["time_loop"] == "python"
+    if refusal is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            result = simulate(cfg)
+    else:
+        with pytest.warns(CompiledLoopUnavailable, match=re.escape(refusal)) as caught:
+            result = simulate(cfg)
+        assert len(caught) == 1
+    assert result.solver_settings["time_loop"] == "python"
 
 
 # -- the banded kernels against LAPACK (scipy) ---------------------------------------------

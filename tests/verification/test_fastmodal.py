@@ -12,15 +12,22 @@ at -0.3 (near its most dissipative end, -1/3).
 
 from __future__ import annotations
 
+import re
+import sys
 import types
+import warnings
 
+# numba is a dependency and these tests are the compiled loop's: without it they must fail,
+# not skip (a missing numba would otherwise pass CI with every run on the Python loop)
+import numba  # noqa: F401
 import numpy as np
 import pytest
 
 import pantodyn
 from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
-from pantodyn.solvers.registry import compiled_loop
+from pantodyn.solvers.compiled.solver import supported
+from pantodyn.solvers.registry import CompiledLoopUnavailable, compiled_loop
 
 # the pairwise tests shared with the other compiled-loop module, run here on this module's pair
 from .compiled_loop_checks import (  # noqa: F401
@@ -37,9 +44,6 @@ from .compiled_loop_checks import (  # noqa: F401
     test_statistics_agree,
     test_the_run_exercises_events_and_slack_droppers,
 )
-
-pytest.importorskip("numba")
-from pantodyn.solvers.compiled.solver import supported  # noqa: E402
 
 BASE = [
     "line.spans=2",
@@ -105,7 +109,7 @@ def _messages(extra):
     out = []
     for compiled in (True, False):
         cfg = pantodyn.load_config(
-            "en50318-2002", BASE + extra + [f"simulation.compiled={compiled}"]
+            "en50318-2002", BASE + extra + [f"simulation.compiled={str(compiled).lower()}"]
         )
         with pytest.raises(SimulationError) as info:
             simulate(cfg)
@@ -135,18 +139,44 @@ def test_a_non_finite_state_reports_the_same_error(monkeypatch):
 
 
 @pytest.mark.parametrize(
-    "extra",
+    "extra, refusal",
     [
-        ["simulation.compiled=false"],
-        ["contact.formulation='elimination'"],
-        ["contact.law='penalty'"],
+        (["simulation.compiled=false"], None),
+        (["contact.formulation='elimination'"], "contact.formulation = 'elimination'"),
+        (["contact.law='penalty'"], "contact.law = 'penalty'"),
+        (["simulation.solver='modal-rk4'"], "simulation.solver = 'modal-rk4'"),
     ],
 )
-def test_unsupported_cases_fall_back_to_the_python_loop(extra):
+def test_unsupported_cases_fall_back_to_the_python_loop(extra, refusal):
+    """The Python loop where the compiled one cannot run; a case that asked for the compiled
+    loop (simulation.compiled = true, the default) is told so, once, by a warning naming why
+    (and the result records it); one that asked for the Python loop is not."""
     cfg = pantodyn.load_config(
         "en50318-2002", BASE + extra + ["analysis.spans=[1]", "simulation.end_x=56.0"]
     )
-    assert simulate(cfg).solver_settings["time_loop"] == "python"
+    if refusal is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            result = simulate(cfg)
+    else:
+        with pytest.warns(CompiledLoopUnavailable, match=re.escape(refusal)) as caught:
+            result = simulate(cfg)
+        assert len(caught) == 1
+    assert result.solver_settings["time_loop"] == "python"
+    recorded = result.solver_settings["time_loop_refusal"]
+    assert recorded is None if refusal is None else refusal in recorded
+
+
+def test_a_missing_numba_is_said_once_and_runs_the_python_loop(monkeypatch):
+    """The compiled loop's module that cannot be imported (numba missing): the run goes on in
+    Python and the warning says why."""
+    monkeypatch.setitem(sys.modules, "pantodyn.solvers.compiled.solver", None)
+    cfg = pantodyn.load_config(
+        "en50318-2002", BASE + ["analysis.spans=[1]", "simulation.end_x=56.0"]
+    )
+    with pytest.warns(CompiledLoopUnavailable, match="cannot be imported") as caught:
+        result = simulate(cfg)
+    assert len(caught) == 1 and result.solver_settings["time_loop"] == "python"
 
 
 def test_another_integrator_or_a_non_diagonal_basis_falls_back():
@@ -179,7 +209,11 @@ def test_default_basis_agrees_to_the_event_sensitivity():
     (COMPILED_LOOP_RTOL's note), so the records must stay well below it."""
     extra = ["modal.max_freq=150", "modal.correction='droppers+contact'", *FRICTION["closing"]]
     fast, slow = (
-        simulate(pantodyn.load_config("en50318-2002", BASE + extra + [f"simulation.compiled={c}"]))
+        simulate(
+            pantodyn.load_config(
+                "en50318-2002", BASE + extra + [f"simulation.compiled={str(c).lower()}"]
+            )
+        )
         for c in (True, False)
     )
     assert_agree_to_the_event_sensitivity("closing", fast, slow)

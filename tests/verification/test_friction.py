@@ -30,11 +30,13 @@ BASE = [
     "simulation.start_x=50.0",
 ]
 MU, AM = 0.3, 0.12
+#: the paths without a compiled loop ask for the Python one (else a CompiledLoopUnavailable
+#: warning says they cannot have it)
 PATHS = {
     "direct-lagrange": [],
-    "direct-elimination": ["contact.formulation='elimination'"],
-    "direct-penalty": ["contact.law='penalty'"],
-    "modal-rk4": ["simulation.solver='modal-rk4'"],
+    "direct-elimination": ["contact.formulation='elimination'", "simulation.compiled=false"],
+    "direct-penalty": ["contact.law='penalty'", "simulation.compiled=false"],
+    "modal-rk4": ["simulation.solver='modal-rk4'", "simulation.compiled=false"],
     "modal-newmark": ["simulation.solver='modal-newmark'"],
 }
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
+from contextlib import contextmanager
 
 from ..config import ConfigError
 from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, UserError
@@ -57,7 +59,14 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        with _one_line_warnings() as numeric:
+            code = COMMANDS[args.command](args)
+            if numeric and code == 0:
+                _say(
+                    f"note: numerical warnings during the run ({len(numeric)}; the first: "
+                    f"{numeric[0]}); the results passed the solver's checks"
+                )
+            return code
     except ConfigError as exc:
         _say(f"{exc}")
         return EXIT_BAD_INPUT
@@ -77,6 +86,32 @@ def main(argv: list[str] | None = None) -> int:
             "(set PANTODYN_DEBUG=1 for the traceback, and please report it)"
         )
         return EXIT_INTERNAL
+
+
+@contextmanager
+def _one_line_warnings():
+    """Warnings during a command, each said in one line: a run that asked for the compiled
+    loop and cannot have it (CompiledLoopUnavailable) at once, as a ``note:``; numpy's
+    floating-point warnings (overflow in a solve that then fails its checks) collected, for one
+    note after a command that succeeds (a failing one says why in its error line); others as
+    one ``warning:`` line each."""
+    from ..solvers.registry import CompiledLoopUnavailable
+
+    numeric: list[str] = []
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, CompiledLoopUnavailable):
+            _say(f"note: {message}")
+        elif issubclass(category, RuntimeWarning):
+            numeric.append(f"{message}")
+        else:
+            _say(f"warning: {category.__name__}: {message}")
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("once", CompiledLoopUnavailable)
+        warnings.simplefilter("default", RuntimeWarning)
+        warnings.showwarning = show
+        yield numeric
 
 
 def _say(message: str) -> None:

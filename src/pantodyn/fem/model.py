@@ -185,7 +185,7 @@ def build_catenary(cfg: ModelConfig, max_length_iterations: int = 20) -> Catenar
         i = bad[0]
         raise StaticsError(
             f"statics: dropper {i} at x = {geom.dropper_x[i]:.3f} m would need compression "
-            f"({tension[i]:.2f} N) to hold the design contact-wire profile; "
+            f"({tension[i]:.4g} N) to hold the design contact-wire profile; "
             f"{bad.size} dropper(s) affected: change the pre-sag, dropper positions or tensions"
         )
     if d.axial_rigidity is not None:

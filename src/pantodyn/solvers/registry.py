@@ -33,23 +33,57 @@ SOLVERS = {
 }
 
 
-def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
-    """Whether ``modal-newmark`` or ``direct-newmark`` runs the compiled time loop
-    (solvers.compiled): asked for (``simulation.compiled``), Newmark's or HHT-alpha's
+class CompiledLoopUnavailable(UserWarning):
+    """A run asked for the compiled time loop (``simulation.compiled = true``, the default) and
+    cannot have it: it runs the Python loop (the same results to round-off, slower)."""
+
+
+def compiled_loop_refusal(cfg: ModelConfig, structure, contact) -> str | None:
+    """Why ``modal-newmark`` or ``direct-newmark`` cannot run the compiled time loop
+    (solvers.compiled) on this case, or None where it can. It needs Newmark's or HHT-alpha's
     integrator, a contact law imposed by a Lagrange multiplier (``contact.imposition``),
     exactly diagonal modal matrices or the banded FE ones, and numba importable."""
     sim = cfg.simulation
-    if not getattr(sim, "compiled", True):
-        return False
-    if getattr(sim, "integrator", "newmark") not in ("newmark", "hht-alpha"):
-        return False
-    if getattr(contact, "imposition", None) != "lagrange":
-        return False
+    integrator = getattr(sim, "integrator", "newmark")
+    if integrator not in ("newmark", "hht-alpha"):
+        return f"simulation.integrator = {integrator!r} has no compiled loop"
+    imposition = getattr(contact, "imposition", None)
+    if imposition != "lagrange":
+        what = (
+            "contact.law = 'penalty'"
+            if imposition == "penalty"
+            else f"contact.formulation = {imposition!r}"
+        )
+        return f"{what}: the compiled loop imposes compatibility by a Lagrange multiplier only"
     try:
         from .compiled.solver import supported
-    except ImportError:  # pragma: no cover - numba missing: the Python loop
+    except ImportError as exc:  # numba missing: the Python loop
+        return f"the compiled loop cannot be imported (numba missing? {exc})"
+    if not supported(structure, contact):
+        if getattr(structure, "kind", None) == "modal":
+            return "the modal basis' matrices are not diagonal (the compiled loop needs them so)"
+        return "the structure's matrices are not banded (the compiled loop needs them so)"
+    return None
+
+
+def compiled_loop(cfg: ModelConfig, structure, contact) -> bool:
+    """Whether ``modal-newmark`` or ``direct-newmark`` runs the compiled time loop: asked for
+    (``simulation.compiled``) and possible (:func:`compiled_loop_refusal`)."""
+    if not getattr(cfg.simulation, "compiled", True):
         return False
-    return supported(structure, contact)
+    return compiled_loop_refusal(cfg, structure, contact) is None
+
+
+def _newmark_engine(cfg: ModelConfig, st, contact):
+    """(the Newmark solver class for the case, why the compiled loop was refused or None)."""
+    if not getattr(cfg.simulation, "compiled", True):
+        return NewmarkSolver, None  # the Python loop, as asked
+    refusal = compiled_loop_refusal(cfg, st, contact)
+    if refusal is not None:
+        return NewmarkSolver, refusal
+    from .compiled.solver import FastNewmarkSolver
+
+    return FastNewmarkSolver, None
 
 
 def make_solver(
@@ -76,27 +110,28 @@ def make_solver(
     )
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
-        engine = NewmarkSolver
-        if compiled_loop(cfg, st, contact):
-            from .compiled.solver import FastNewmarkSolver
-
-            engine = FastNewmarkSolver
-        return engine(st, pan, contact, **integrator, **common)
+        engine, refusal = _newmark_engine(cfg, st, contact)
+        solver = engine(st, pan, contact, **integrator, **common)
+        solver.compiled_refusal = refusal
+        return solver
     if name in ("modal-rk4", "modal-newmark"):
         basis, omega = modal_basis(cat, cfg.modal.max_freq, cfg.modal.correction, window)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
         if name == "modal-rk4":
             solver = RK4Solver(st, pan, contact, substeps=sim.rk4_substeps, **common)
+            solver.compiled_refusal = (
+                "simulation.solver = 'modal-rk4': the compiled loop is Newmark's and "
+                "HHT-alpha's (direct-newmark, modal-newmark)"
+                if getattr(sim, "compiled", True)
+                else None
+            )
         else:
             # the same integrator and contact treatment as direct-newmark: with the full basis
             # it is the direct solver in other coordinates (tests/verification); compiled
             # where the case allows it (the same results to round-off)
-            engine = NewmarkSolver
-            if compiled_loop(cfg, st, contact):
-                from .compiled.solver import FastNewmarkSolver
-
-                engine = FastNewmarkSolver
+            engine, refusal = _newmark_engine(cfg, st, contact)
             solver = engine(st, pan, contact, **integrator, **common)
+            solver.compiled_refusal = refusal
         solver.basis_size = basis.shape[1]
         return solver
     raise ValueError(f"simulation.solver = {name!r}: allowed {', '.join(SOLVERS)}")
