@@ -16,6 +16,40 @@ import pytest
 from pantodyn.cli import main
 from pantodyn.standards import EN50318_2002
 
+#: the 16 numbers of docs/validation.md, table "The check (preset as it is)" (column pantodyn,
+#: as printed there: 2 decimals). A deliberate physics change updates this table and the docs'
+#: in the same commit, saying why; anything else that moves them is a regression.
+RECORDED = {
+    250.0: {
+        "mean": 118.93,
+        "std": 32.18,
+        "stat_max": 215.46,
+        "stat_min": 22.39,
+        "max": 192.03,
+        "min": 57.85,
+        "uplift_max_mm": 41.36,
+        "loss_pct": 0.13,
+    },
+    300.0: {
+        "mean": 118.50,
+        "std": 45.42,
+        "stat_max": 254.75,
+        "stat_min": -17.75,
+        "max": 237.77,
+        "min": 41.43,
+        "uplift_max_mm": 42.34,
+        "loss_pct": 4.91,
+    },
+}
+#: 0.5 %: half the project's accuracy criterion (pantodyn.accuracy: 1 % of each statistic,
+#: Fm-3σ 1 % of Fm, loss 0.1 point), so a change that moves a statistic by half of what the
+#: numerics are allowed to err is seen; round-off (another summation order, the compiled loop
+#: against the Python one) moves them by ~1e-8 and the docs' rounding by <= 0.005 (0.02 % of the
+#: smallest force, 22.39 N). Fm-3σ crosses zero between the speeds, so its tolerance is 0.5 % of
+#: Fm; the loss of contact is a share of time, so its tolerance is 0.05 percentage points.
+RELATIVE = 0.005
+LOSS_POINTS = 0.05
+
 pytestmark = pytest.mark.slow
 
 
@@ -61,10 +95,32 @@ def test_statistics_are_physical(validation):
     assert by[(300.0, "std")] > by[(250.0, "std")]
 
 
-@pytest.mark.xfail(strict=True, reason="cells fail with the provisional preset: docs/validation.md")
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,  # the failing cells, not a crash of the run
+    reason="cells fail with the provisional preset: docs/validation.md",
+)
 def test_every_cell_passes(validation):
     _, cells, _ = validation
     failing = [
         f"{c['statistic']}@{c['speed_kmh']:g}={c['value']:.2f}" for c in cells if not c["pass"]
     ]
     assert not failing, "failing cells: " + ", ".join(failing)
+
+
+def test_the_16_numbers_are_the_ones_in_docs_validation(validation):
+    _, cells, _ = validation
+    by = {(c["speed_kmh"], c["statistic"]): c["value"] for c in cells}
+    moved = []
+    for speed, recorded in RECORDED.items():
+        for key, value in recorded.items():
+            got = by[(speed, key)]
+            if key == "loss_pct":
+                tol = LOSS_POINTS
+            elif key == "stat_min":
+                tol = RELATIVE * abs(recorded["mean"])
+            else:
+                tol = RELATIVE * abs(value)
+            if not abs(got - value) <= tol:
+                moved.append(f"{key}@{speed:g} = {got:.4f} (docs {value:.2f}, tol {tol:.3g})")
+    assert not moved, "moved from docs/validation.md: " + "; ".join(moved)

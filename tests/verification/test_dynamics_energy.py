@@ -126,6 +126,7 @@ def test_energy_balance_at_rest_closes_to_round_off(case):
 
 _LAGRANGE_WIRE = pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,  # the contact losses or the order it checks, not a crash
     reason="known defect of the Lagrange formulation with the trapezoidal rule (open, issue 3): "
     "on the undamped wire at 16 steps per element the projection's energy error levels off near "
     "1e-5 and the head chatters at the coarsest steps; the elimination formulation closes the "

@@ -194,6 +194,7 @@ def test_moving_filtered_and_mean_force_are_much_closer(moving):
 
 _LAGRANGE_CHATTER = pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,  # the contact losses or the order it checks, not a crash
     reason="known defect of the Lagrange formulation with the trapezoidal rule (gamma = 1/2; "
     "open, issue 3): at 5-10 steps per element crossed on a fine mesh the contact chatters "
     "(390 losses at h = 0.125 m, 10 steps); the elimination formulation holds contact, and so "

@@ -280,6 +280,7 @@ def test_hht_wire_lagrange_holds_contact_and_balance_converges(alpha):
 
 _HHT_WIRE_COARSEST = pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,  # the contact losses or the order it checks, not a crash
     reason="HHT-alpha does not cure the chatter at 4 steps per element (wire, dt = 2^-10 s): "
     "78 contact losses at alpha = -0.05, as Newmark with gamma = 0.55; it is not "
     "a high-frequency oscillation that numerical damping removes (more damping, alpha = "
@@ -328,6 +329,7 @@ def _held_run(h, steps_per_element, alpha):
 
 _HHT_FIVE_STEPS = pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,  # the contact losses or the order it checks, not a crash
     reason="HHT-alpha does not cure the chatter at 5 steps per element (the held mass, 60 m/s): "
     "77 and 95 contact losses at h = 0.25, 0.125 m (alpha = -0.05), as Newmark with gamma = "
     "0.55 (81, 93); simulate() asks for 10 steps per element with compatibility contact",
