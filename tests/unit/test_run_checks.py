@@ -92,7 +92,7 @@ def test_what_was_measured_to_hold_is_accepted(overrides):
 @pytest.mark.parametrize(
     "overrides, words",
     [
-        (["analysis.cutoff_hz=5000"], ["analysis.cutoff_hz = 5000", "Nyquist", "4000 Hz"]),
+        (["analysis.cutoff_hz=5000"], ["analysis.cutoff_hz = 5000", "Nyquist", "2500 Hz"]),
         (["simulation.time_step=1e-9"], ["simulation.time_step = 1e-09", f"{MAX_STEPS:.0e}"]),
         (["simulation.speed_kmh=1e-9"], ["simulation.speed_kmh = 1e-09", "steps; at most"]),
         (

@@ -394,7 +394,7 @@ def test_an_override_on_a_config_whose_sources_is_not_a_table_is_one_line():
     "overrides, needles",
     [
         (["mesh.element_length=5"], ["mesh.element_length = 5", "shortest dropper bay 4.5 m"]),
-        (["ends.extension=1e308"], ["mesh.element_length = 0.125", "elements per wire"]),
+        (["ends.extension=1e308"], ["mesh.element_length = 0.2", "elements per wire"]),
         (["line.spans=1000", "mesh.element_length=0.05"], ["1.1e+06 elements per wire"]),
     ],
     ids=["element-longer-than-a-bay", "extension-huge", "too-many-elements"],
