@@ -10,17 +10,16 @@ structure's coordinates, u the band's half width.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .layout import _ABC, _ABK, _ABM
+from .jit import entry, kernel, reduction_kernel
 
 #: reductions may be reordered (vectorised): sums and dot products differ from BLAS' only in
 #: round-off; nothing else is relaxed (NaN and inf propagate as without it)
 _REDUCE = {"reassoc"}
 
 
-@numba.njit(cache=True, fastmath=_REDUCE)
+@reduction_kernel(_REDUCE)
 def _dot(a, b):
     """a . b for 1-D arrays, vectorised."""
     acc = 0.0
@@ -29,7 +28,7 @@ def _dot(a, b):
     return acc
 
 
-@numba.njit(cache=True, fastmath=_REDUCE)
+@reduction_kernel(_REDUCE)
 def _is_finite(a):
     """Whether the sum of a is finite (a non-finite entry makes it so: Solver._check)."""
     acc = 0.0
@@ -38,7 +37,15 @@ def _is_finite(a):
     return np.isfinite(acc)
 
 
-@numba.njit(cache=True)
+@kernel
+def _copy(dst, src):
+    """dst[:] = src for 1-D arrays of one length (a loop: numba's slice assignment compiles
+    a shape check whose error message alone is more code than the loop)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@kernel
 def _small_mv(A, x):
     """A @ x for the pantograph's few DOFs (a loop: BLAS' call costs more than the sum)."""
     n = A.shape[0]
@@ -51,7 +58,7 @@ def _small_mv(A, x):
     return out
 
 
-@numba.njit(cache=True)
+@kernel
 def _csr_mv(indptr, indices, data, x):
     """A @ x for A in CSR form."""
     n = indptr.shape[0] - 1
@@ -64,7 +71,7 @@ def _csr_mv(indptr, indices, data, x):
     return out
 
 
-@numba.njit(cache=True)
+@entry
 def _band_mv(ab, x):
     """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),
     diagonal by diagonal: 2u + 1 vectorised passes, each a fixed-length loop (the zeros
@@ -89,22 +96,7 @@ def _band_mv(ab, x):
     return y
 
 
-@numba.njit(cache=True)
-def _mv_M(M, x):
-    return _band_mv(M[_ABM], x)
-
-
-@numba.njit(cache=True)
-def _mv_C(M, x):
-    return _band_mv(M[_ABC], x)
-
-
-@numba.njit(cache=True)
-def _mv_K(M, x):
-    return _band_mv(M[_ABK], x)
-
-
-@numba.njit(cache=True)
+@kernel
 def _rows_times(dense, indptr, indices, data, x):
     """A @ x for a row operator given dense (modal: ``dense`` (k, m), one BLAS call; no CSR
     form, ``indptr`` empty) or in CSR form (FE)."""
@@ -113,7 +105,7 @@ def _rows_times(dense, indptr, indices, data, x):
     return _csr_mv(indptr, indices, data, x)
 
 
-@numba.njit(cache=True)
+@entry
 def banded_cholesky(ab):
     """Cholesky factor of a symmetric positive definite matrix given in LAPACK's upper band
     form (LAPACK's pbtrf, unblocked: the band is a few DOFs wide).
@@ -154,7 +146,7 @@ def banded_cholesky(ab):
     return fac
 
 
-@numba.njit(cache=True)
+@entry
 def banded_solve(fac, b):
     """A^-1 b with A's factor from :func:`banded_cholesky` (LAPACK's pbtrs): U^T z = b
     forward, U x = z backward, both reading U by columns; past the first u rows every row

@@ -11,13 +11,16 @@ t_{n+1+alpha}; with Newmark's integrator the HHT branches are not taken.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .band import _dot, _is_finite, _mv_C, _mv_K, _mv_M, _small_mv, banded_solve
+from .band import _band_mv, _dot, _is_finite, _small_mv, banded_solve
 from .droppers import _dropper_slack, _slack_preload, _slack_system
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
+from .jit import inlined, kernel
 from .layout import (
+    _ABC,
+    _ABK,
+    _ABM,
     _B,
     _BETA,
     _DRIFT,
@@ -37,6 +40,8 @@ from .layout import (
     _PK,
     _PM,
     _SHARE,
+    _UNITS_MASS,
+    _UNITS_STEP,
     _UNSETTLED,
     _V,
     _WGT,
@@ -46,13 +51,12 @@ from .layout import (
 from .wire import _local_solve, _wire_at
 
 
-@numba.njit(cache=True)
-def _project(n, n1, zs, zs1, v, share, m0, fac_M, W, s, sd, y, yd):
-    """Position and velocity back on the constraint along M^-1 Gc, in place; returns the
-    drift removed [m] (NewmarkSolver._project)."""
+@inlined
+def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd):
+    """Position and velocity back on the constraint along M^-1 Gc, in place (``Minv_n`` the
+    structure's M^-1 n); returns the drift removed [m] (NewmarkSolver._project)."""
     head = share / m0
     m = s.shape[0]
-    Minv_n = _local_solve(fac_M, 1, n, W)
     den = _dot(n, Minv_n) + head
     g = y[0] - zs - _dot(n, s)
     c = g / den
@@ -67,7 +71,7 @@ def _project(n, n1, zs, zs1, v, share, m0, fac_M, W, s, sd, y, yd):
     return abs(g)
 
 
-@numba.njit(cache=True)
+@kernel
 def _acc_contact(st, element, M, W, par):
     """Consistent accelerations in contact (NewmarkSolver._accelerations_lagrange)."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
@@ -80,7 +84,7 @@ def _acc_contact(st, element, M, W, par):
     n, n1, n2 = w[0], w[1], w[2]
     zs2 = wval[2]
     m = s.shape[0]
-    Csd, Ks = _mv_C(M, sd), _mv_K(M, s)
+    Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     rhs_s = np.empty(m)
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
@@ -91,7 +95,8 @@ def _acc_contact(st, element, M, W, par):
         for j in range(m):
             rhs_s[j] -= c * Bi[j]
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
-    x0_s, x1_s = banded_solve(fac_M, rhs_s), _local_solve(fac_M, 1, n, W)
+    x0_s = banded_solve(fac_M, rhs_s)
+    x1_s = _local_solve(fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS])
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
     rest = v * v * zs2 + 2.0 * v * _dot(n1, sd) + v * v * _dot(n2, s)
     ka_x0 = x0_p[0] - _dot(n, x0_s)
@@ -103,7 +108,7 @@ def _acc_contact(st, element, M, W, par):
     return (t, lam, True, s, sd, sdd_new, y, yd, x0_p + lam * x1_p, slack)
 
 
-@numba.njit(cache=True)
+@inlined
 def _step_contact(st, h, element, M, W, par, ipar):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
     slack-dropper active set (Woodbury), the projection.
@@ -158,7 +163,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         vC = np.empty(m)
         for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
-        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, vC)
+        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
         rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
@@ -169,11 +174,16 @@ def _step_contact(st, h, element, M, W, par, ipar):
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
             vn1[i] = m2v * n1[i]
             c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
-        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
-    x1_s = _local_solve(fac, 0, n, W) if h == dt else banded_solve(fac, n)
+    if h == dt:
+        x1_s = _local_solve(
+            fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP]
+        )
+    else:
+        x1_s = banded_solve(fac, n)
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
     if hht:
         rhs_p = pf + kap * (pm * hM_p) + _small_mv(pc, hC_p) + wgt * r_p
@@ -229,6 +239,9 @@ def _step_contact(st, h, element, M, W, par, ipar):
         Qdd_s[i] = a0 * Q_s[i] - hM_s[i]
         Qd_s[i] = a1 * Q_s[i] - hC_s[i]
     Qdd_p, Qd_p = a0 * Q_p - hM_p, a1 * Q_p - hC_p
-    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], fac_M, W, Q_s, Qd_s, Q_p, Qd_p)
+    Minv_n = _local_solve(
+        fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
+    )
+    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p)
     fst[_DRIFT] = max(fst[_DRIFT], drift)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

@@ -4,14 +4,14 @@ rank-one stiffness change k_i B_i^T B_i (k_i = k_t (rho - 1)), the regular step'
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .band import _rows_times, banded_solve
+from .band import _copy, _rows_times, banded_solve
+from .jit import kernel
 from .layout import _B, _BJ, _BP, _BV, _E0
 
 
-@numba.njit(cache=True)
+@kernel
 def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, Sc, Sinvc):
     """The Woodbury pieces of the slack droppers (_BlockSolve.slack_system), one row per
     dropper: Z (k, m) = A^-1 B_i, Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
@@ -26,27 +26,30 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
         Z, Wt = np.empty((k, B.shape[1])), np.empty((k, B.shape[1]))
     for j in range(k):
         i = idx[j]
-        Z[j] = banded_solve(fac, B[i])
-        Wt[j] = kslack[i] * B[i]
+        _copy(Z[j], banded_solve(fac, B[i]))
+        Bi, Wtj, ki = B[i], Wt[j], kslack[i]
+        for q in range(Bi.shape[0]):
+            Wtj[q] = ki * Bi[q]
     S = np.eye(k) + np.dot(Wt, Z.T)
     S_inv = np.ascontiguousarray(np.linalg.inv(S))
     if regular:
-        Sc[: k * k] = S.reshape(k * k)
-        Sinvc[: k * k] = S_inv.reshape(k * k)
-        cache_key[:] = slack
+        _copy(Sc[: k * k], S.reshape(k * k))
+        _copy(Sinvc[: k * k], S_inv.reshape(k * k))
+        for q in range(slack.shape[0]):
+            cache_key[q] = slack[q]
         cache_n[0] = k
         return Zc[:k], Wtc[:k], Sc[: k * k].reshape(k, k), Sinvc[: k * k].reshape(k, k)
     return Z, Wt, S, S_inv
 
 
-@numba.njit(cache=True)
+@kernel
 def _dropper_slack(s, M):
     """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, one
     BLAS product (n_droppers, m) by m, the largest single cost of a step; FE, sparse."""
     return (M[_E0] + _rows_times(M[_B], M[_BP], M[_BJ], M[_BV], s)) < 0.0
 
 
-@numba.njit(cache=True)
+@kernel
 def _slack_preload(rhs, slack, kslack, e0, B):
     """rhs less the slack droppers' preload change sum_i k_i e_i B_i, in place."""
     for i in np.flatnonzero(slack):

@@ -3,13 +3,16 @@ pantograph apart, the slack droppers by Woodbury; and the consistent acceleratio
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .band import _dot, _is_finite, _mv_C, _mv_K, _mv_M, _small_mv, banded_solve
+from .band import _band_mv, _dot, _is_finite, _small_mv, banded_solve
 from .droppers import _dropper_slack, _slack_preload, _slack_system
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
+from .jit import inlined, kernel
 from .layout import (
+    _ABC,
+    _ABK,
+    _ABM,
     _B,
     _BETA,
     _DT,
@@ -32,7 +35,7 @@ from .layout import (
 )
 
 
-@numba.njit(cache=True)
+@kernel
 def _acc_free(st, M):
     """Consistent accelerations in free flight (NewmarkSolver._accelerations, general path:
     the slack droppers' stiffness change on the right-hand side, the mass matrix)."""
@@ -43,7 +46,7 @@ def _acc_free(st, M):
     m = s.shape[0]
     rhs_s = np.zeros(m)
     _slack_preload(rhs_s, slack, kslack, e0, B)
-    Csd, Ks = _mv_C(M, sd), _mv_K(M, s)
+    Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     for i in range(m):
         rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
     for i in np.flatnonzero(slack):
@@ -57,7 +60,7 @@ def _acc_free(st, M):
     return (t, 0.0, False, s, sd, sdd_new, y, yd, _small_mv(invMp, rhs_p), slack)
 
 
-@numba.njit(cache=True)
+@inlined
 def _step_free(st, h, M, W, par, ipar):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
@@ -86,12 +89,12 @@ def _step_free(st, h, M, W, par, ipar):
         vC = np.empty(m)
         for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
-        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, vC)
+        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
         for i in range(m):
             base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
         rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
     else:
-        MhM, ChC = _mv_M(M, hM_s), _mv_C(M, hC_s)
+        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         for i in range(m):
             base[i] = MhM[i] + ChC[i]
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)

@@ -4,10 +4,10 @@ h, the regular step's length, its factorised base K + a0 M + a1 C (HHT: the iner
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .band import _dot, _mv_K, _small_mv, banded_cholesky
+from .band import _band_mv, _dot, _small_mv, banded_cholesky
+from .jit import inlined, kernel
 from .layout import (
     _ABC,
     _ABK,
@@ -25,7 +25,7 @@ from .layout import (
 )
 
 
-@numba.njit(cache=True)
+@inlined
 def _coefficients(h, beta, gamma):
     """Newmark's a0..a5 for a step h (NewmarkSolver._newmark_coefficients)."""
     b, g = beta, gamma
@@ -38,13 +38,13 @@ def _coefficients(h, beta, gamma):
     return a0, a1, a2, a3, a4, a5
 
 
-@numba.njit(cache=True)
+@inlined
 def _step_length(h, dt):
     """The regular step dt when h is dt up to round-off, else h (NewmarkSolver._step_length)."""
     return dt if abs(h - dt) <= 1e-9 * dt else h
 
 
-@numba.njit(cache=True)
+@kernel
 def _regular_or(h, dt, M, a0, a1):
     """The factorised base K + a0 M + a1 C and the pantograph block's inverse: kept for the
     regular step, made afresh for the pieces (NewmarkSolver._base)."""
@@ -56,7 +56,7 @@ def _regular_or(h, dt, M, a0, a1):
     return fac, np.ascontiguousarray(np.linalg.inv(A_p))
 
 
-@numba.njit(cache=True)
+@kernel
 def _hht_forces(st, n0, M, par):
     """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
     K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
@@ -65,7 +65,7 @@ def _hht_forces(st, n0, M, par):
     _, force, _, s, _, _, y, yd, _, slack = st
     B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
     m = s.shape[0]
-    r_s = _mv_K(M, s)
+    r_s = _band_mv(M[_ABK], s)
     for i in np.flatnonzero(slack):
         c = kslack[i] * (_dot(B[i], s) + e0[i])
         Bi = B[i]

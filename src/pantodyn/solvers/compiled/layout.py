@@ -63,6 +63,10 @@ OK, BLOWUP_SOLVE, BLOWUP_STATE, RUNAWAY = 0, 1, 2, 3
 #: FE: unit-vector solutions kept per factorisation (an element's four DOFs and the next's)
 _UNIT_SLOTS = 8
 
+#: the factorisations with a cache of unit-vector solutions (rows of W[13], W[14], W[15]): the
+#: regular step's and the mass matrix'
+_UNITS_STEP, _UNITS_MASS = 0, 1
+
 
 # params (float64): v, dt, x_start, t_end, beta, gamma, head share, and HHT-alpha's weights
 # 1/(1+alpha) (the inertia's) and alpha/(1+alpha) (r_n's): 1 and 0 for Newmark

@@ -6,12 +6,12 @@ operation). Errors are returned as codes in the work arrays (:mod:`.layout`)."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .band import _dot, _is_finite, _rows_times
+from .band import _copy, _dot, _is_finite, _rows_times
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
+from .jit import entry, inlined, kernel
 from .layout import (
     _CHATTER,
     _DT,
@@ -33,6 +33,7 @@ from .layout import (
     _SUPPORT_ROWS,
     _SV,
     _TEND,
+    _UNITS_MASS,
     _V,
     _X0,
     BLOWUP_STATE,
@@ -42,59 +43,54 @@ from .layout import (
 from .wire import _local_solve, _wire_at
 
 
-@numba.njit(cache=True)
+@kernel
 def _step(st, h, in_contact, element, M, W, par, ipar):
+    """One Newmark step of length h from st, in contact or in free flight (NewmarkSolver._step):
+    both steps are inlined here, so that their code, and the kernels they share, are compiled
+    in one module; ``in_contact`` is a variable at every call (no literal ``True``), so that
+    the kernel is compiled once."""
     if in_contact:
         return _step_contact(st, h, element, M, W, par, ipar)
     return _step_free(st, h, M, W, par, ipar)
 
 
-@numba.njit(cache=True)
-def _accelerations(st, in_contact, element, M, W, par):
-    if in_contact:
-        return _acc_contact(st, element, M, W, par)
-    return _acc_free(st, M)
-
-
-@numba.njit(cache=True)
-def _release(st, element, M, W, par):
-    """Contact lost: the head flies free from here (Solver.release)."""
-    W[0][_LOSSES] += 1
-    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
-    return _acc_free((t, 0.0, False, s, sd, sdd, y, yd, ydd, slack), M)
-
-
-@numba.njit(cache=True)
+@inlined
 def _impact(st, element, M, W, par):
-    """Contact regained: inelastic impact of head on wire, then in contact (Solver.impact)."""
+    """Contact regained: inelastic impact of head on wire, then in contact (Solver.impact;
+    _acc_contact sets the force and the flag, which it does not read: the state's own are
+    passed, a variable, not the constant True)."""
     cnt, fst, wval, w = W[0], W[1], W[3], W[4]
     cnt[_REGAINS] += 1
-    t, force, _, s, sd, sdd, y, yd, ydd, slack = st
+    t, force, contact, s, sd, sdd, y, yd, ydd, slack = st
     pm = M[_PM]
     v, share = par[_V], par[_SHARE]
     _wire_at(par[_X0] + v * t, element, M, W)
     n, n1 = w[0], w[1]
     zd = v * wval[1] + v * _dot(n1, s) + _dot(n, sd)
-    Minv_n = _local_solve(M[_FAC_M], 1, n, W)
+    Minv_n = _local_solve(
+        M[_FAC_M], n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
+    )
     P = max(yd[0] - zd, 0.0) / (share / pm[0] + _dot(n, Minv_n))
     fst[_IMPULSE] += P
     sd_new = sd + Minv_n * P
     yd_new = yd.copy()
     yd_new[0] -= share * P / pm[0]
-    return _acc_contact((t, force, True, s, sd_new, sdd, y, yd_new, ydd, slack), element, M, W, par)
+    return _acc_contact(
+        (t, force, contact, s, sd_new, sdd, y, yd_new, ydd, slack), element, M, W, par
+    )
 
 
-@numba.njit(cache=True)
+@kernel
 def _gap(st, element, M, W, par):
     """Head height minus wire height under it [m] (Solver.gap)."""
     _wire_at(par[_X0] + par[_V] * st[0], element, M, W)
     return st[6][0] - (W[3][0] + _dot(W[4][0], st[3]))
 
 
-@numba.njit(cache=True)
+@inlined
 def _advance_to(st, t_end, element, M, W, par, ipar):
     """Advance to t_end on one element, contact events located inside (Solver._advance_to)."""
-    err = W[5]
+    fst, err = W[1], W[5]
     dt = par[_DT]
     tiny = 1e-9 * dt
     for _ in range(ipar[_MAXEVENTS]):
@@ -109,10 +105,14 @@ def _advance_to(st, t_end, element, M, W, par, ipar):
             f0 = st[1]
             theta = f0 / (f0 - new[1]) if f0 > 0 else 0.0
             if theta * rest > tiny:
-                st = _piece(st, _step(st, theta * rest, True, element, M, W, par, ipar), W)
+                # the piece up to the loss, in contact (contact is True here)
+                st = _piece(st, _step(st, theta * rest, contact, element, M, W, par, ipar), fst)
                 if err[0] != OK:
                     return st
-            st = _release(st, element, M, W, par)
+            # contact lost: the head flies free from here (Solver.release; _acc_free sets the
+            # force and the flag, which it does not read)
+            W[0][_LOSSES] += 1
+            st = _acc_free(st, M)
             continue
         if not contact:
             g1 = _gap(new, element, M, W, par)
@@ -120,24 +120,26 @@ def _advance_to(st, t_end, element, M, W, par, ipar):
                 g0 = _gap(st, element, M, W, par)
                 theta = g0 / (g0 - g1) if g0 < 0 else 0.0
                 if theta * rest > tiny:
-                    st = _piece(st, _step(st, theta * rest, False, element, M, W, par, ipar), W)
+                    # the piece up to the regain, in free flight (contact is False here)
+                    piece = _step(st, theta * rest, contact, element, M, W, par, ipar)
+                    st = _piece(st, piece, fst)
                     if err[0] != OK:
                         return st
                 st = _impact(st, element, M, W, par)
                 continue
-        return _piece(st, new, W)
+        return _piece(st, new, fst)
     W[0][_CHATTER] += 1
-    return _piece(st, _step(st, t_end - st[0], st[2], element, M, W, par, ipar), W)
+    return _piece(st, _step(st, t_end - st[0], st[2], element, M, W, par, ipar), fst)
 
 
-@numba.njit(cache=True)
-def _piece(a, b, W):
+@inlined
+def _piece(a, b, fst):
     """Accept the piece from a to b: its share of the force integral (Solver._piece)."""
-    W[1][_FINT] += 0.5 * (b[0] - a[0]) * (a[1] + b[1])
+    fst[_FINT] += 0.5 * (b[0] - a[0]) * (a[1] + b[1])
     return b
 
 
-@numba.njit(cache=True)
+@inlined
 def _advance(st, h, M, W, par, ipar):
     """One recorded step of length h, cut where the head passes mesh nodes (Solver.advance
     with Solver.pieces)."""
@@ -174,14 +176,18 @@ def _advance(st, h, M, W, par, ipar):
             return st
         if on_node[j]:
             cnt[_NODES] += 1
-            st = _accelerations(st, st[2], e + 1, M, W, par)
+            if st[2]:
+                st = _acc_contact(st, e + 1, M, W, par)
+            else:
+                st = _acc_free(st, M)
             if st[2] and st[1] < 0.0:
-                st = _release(st, e + 1, M, W, par)
+                cnt[_LOSSES] += 1  # contact lost (Solver.release)
+                st = _acc_free(st, M)
         ta = tb
     return st
 
 
-@numba.njit(cache=True)
+@entry
 def run_chunk(
     st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i
 ):
@@ -204,7 +210,7 @@ def run_chunk(
         cnt[_STEPS] += 1
         cnt[_MAXSLACK] = max(cnt[_MAXSLACK], np.count_nonzero(st[9]))
         if st[2]:
-            fst[_ERR] = max(fst[_ERR], abs(_gap(st, -1, M, W, par)))
+            fst[_ERR] = max(fst[_ERR], abs(_gap(st, np.int64(-1), M, W, par)))
         y = st[6]
         if not (_is_finite(st[3]) and _is_finite(y) and np.isfinite(st[1])):
             err[0], err[1] = BLOWUP_STATE, st[0]
@@ -214,9 +220,9 @@ def run_chunk(
             return st, k
         rec_t[k] = st[0]
         rec_f[k] = st[1]
-        rec_y[k] = y
+        _copy(rec_y[k], y)
         rec_c[k] = st[2]
-        rec_u[k] = _rows_times(M[_SUPPORT_ROWS], M[_SP], M[_SJ], M[_SV], st[3])
+        _copy(rec_u[k], _rows_times(M[_SUPPORT_ROWS], M[_SP], M[_SJ], M[_SV], st[3]))
         rec_j[k] = fst[_IMPULSE]
         rec_i[k] = fst[_FINT]
     return st, k1 - 1

@@ -178,7 +178,7 @@ class FastNewmarkSolver(NewmarkSolver):
             np.full(4, -1, dtype=np.int64),  # FE: the wire's last free DOFs (-1: none)
             np.full((2, _UNIT_SLOTS), -1, dtype=np.int64),  # FE: unit solutions' DOFs
             np.zeros((2, _UNIT_SLOTS, m if self.structure.kind == "fe" else 0)),  # and them
-            np.zeros(2, dtype=np.int64),  # the next slot to replace
+            np.zeros((2, 1), dtype=np.int64),  # the next slot to replace
         )
 
     def run_recorded(self, n_rec: int, progress=None):

@@ -5,14 +5,14 @@ curvature, and A^-1 n combined from cached unit-vector solutions on the FE struc
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from .band import banded_solve
+from .band import _copy, banded_solve
+from .jit import inlined, kernel
 from .layout import _NODE_X, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
 
 
-@numba.njit(cache=True)
+@inlined
 def _shape_functions(xi, h):
     """(3, 4) Hermite N, dN/dx, d2N/dx2 (fem.beam.shape_functions_scalar)."""
     xi2 = xi * xi
@@ -33,21 +33,22 @@ def _shape_functions(xi, h):
     return S
 
 
-@numba.njit(cache=True)
-def _local_solve(fac, which, wk, W):
+@kernel
+def _local_solve(fac, wk, rows, ukey, ucol, unext):
     """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
 
     Modal: n is dense, the solve elementwise. FE: n is nonzero only at the element's free
-    DOFs (``W[12]``), and A^-1 n is combined from the unit-vector solutions A^-1 e_r, kept
-    for the last few DOFs (the head runs forward: a new element brings two new DOFs) as
-    ``_BlockSolve.local`` does; ``which`` names the factorisation (0: the regular step's,
-    1: the mass matrix'), which must stay the same for the cache's lifetime.
+    DOFs (``rows``, W[12]), and A^-1 n is combined from the unit-vector solutions A^-1 e_r,
+    kept for the last few DOFs (the head runs forward: a new element brings two new DOFs) as
+    ``_BlockSolve.local`` does: ``ukey`` their DOFs, ``ucol`` them, ``unext[0]`` the next slot
+    to replace; one cache per factorisation (W[13..15][_UNITS_STEP] for the regular step's,
+    [_UNITS_MASS] for the mass matrix'), whose factorisation must stay the same for its
+    lifetime.
     """
     if fac.shape[1] == 2:
         return banded_solve(fac, wk)
-    rows, ukey, ucol, unext = W[12], W[13], W[14], W[15]
     m = wk.shape[0]
-    slots = ukey.shape[1]
+    slots = ukey.shape[0]
     out = np.zeros(m)
     for j in range(4):
         r = rows[j]
@@ -55,24 +56,24 @@ def _local_solve(fac, which, wk, W):
             continue
         slot = -1
         for q in range(slots):
-            if ukey[which, q] == r:
+            if ukey[q] == r:
                 slot = q
                 break
         if slot < 0:
-            slot = unext[which]
-            unext[which] = (slot + 1) % slots
+            slot = unext[0]
+            unext[0] = (slot + 1) % slots
             e = np.zeros(m)
             e[r] = 1.0
-            ucol[which, slot] = banded_solve(fac, e)
-            ukey[which, slot] = r
+            _copy(ucol[slot], banded_solve(fac, e))
+            ukey[slot] = r
         c = wk[r]
-        col = ucol[which, slot]
+        col = ucol[slot]
         for i in range(m):
             out[i] += c * col[i]
     return out
 
 
-@numba.njit(cache=True)
+@kernel
 def _wire_at(x, element, M, W):
     """The contact wire at x on ``element`` (< 0: the element containing x, the right one at
     a node), as Structure.wire_point: fills ``w`` (3, m) with n, n1, n2 (dense: modal, the
