@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from threadpoolctl import threadpool_limits
 
 from ...fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ...linalg.banded import common_band
@@ -232,18 +233,37 @@ class FastNewmarkSolver(NewmarkSolver):
         )
         last = 0
         k = 1
-        while k <= n_steps:
-            k1 = min(k + self.chunk, n_steps + 1)
-            st, last = run_chunk(
-                st, k, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i
-            )
-            self._collect(W)
-            self._raise(W)
-            if last > n_steps:  # the run ended early (h <= 1e-12)
-                break
-            k = k1
-            if progress is not None:
-                progress(last, n_steps)
+        # one BLAS thread: the loop's BLAS calls are small (dense dropper rows, the Woodbury
+        # pieces), and a second OpenBLAS thread spins between them, competing for the cores:
+        # the preset's main job took 55.9 s of dynamics with two threads against 32.0 s with
+        # one, the same statistics (docs/performance.md)
+        with threadpool_limits(limits=1, user_api="blas"):
+            while k <= n_steps:
+                k1 = min(k + self.chunk, n_steps + 1)
+                st, last = run_chunk(
+                    st,
+                    k,
+                    k1,
+                    n_steps,
+                    M,
+                    W,
+                    par,
+                    ipar,
+                    rec_t,
+                    rec_f,
+                    rec_y,
+                    rec_c,
+                    rec_u,
+                    rec_j,
+                    rec_i,
+                )
+                self._collect(W)
+                self._raise(W)
+                if last > n_steps:  # the run ended early (h <= 1e-12)
+                    break
+                k = k1
+                if progress is not None:
+                    progress(last, n_steps)
         self.final_state = self._state(st)
         count = min(self.counters["steps"] + 1, n_rec)
         return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, count
