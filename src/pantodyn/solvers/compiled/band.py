@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import entry, kernel, reduction_kernel
+from .jit import entry, inlined, kernel, reduction_kernel
 
 #: reductions may be reordered (vectorised): sums and dot products differ from BLAS' only in
 #: round-off; nothing else is relaxed (NaN and inf propagate as without it)
@@ -37,7 +37,7 @@ def _is_finite(a):
     return np.isfinite(acc)
 
 
-@kernel
+@inlined
 def _copy(dst, src):
     """dst[:] = src for 1-D arrays of one length (a loop: numba's slice assignment compiles
     a shape check whose error message alone is more code than the loop)."""
@@ -58,7 +58,7 @@ def _small_mv(A, x):
     return out
 
 
-@kernel
+@inlined
 def _csr_mv(indptr, indices, data, x):
     """A @ x for A in CSR form."""
     n = indptr.shape[0] - 1

@@ -89,7 +89,9 @@ def _acc_contact(st, element, M, W, par):
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
     _slack_preload(rhs_s, slack, kslack, e0, B)
-    for i in np.flatnonzero(slack):
+    for i in range(slack.shape[0]):
+        if not slack[i]:
+            continue
         c = kslack[i] * _dot(B[i], s)
         Bi = B[i]
         for j in range(m):

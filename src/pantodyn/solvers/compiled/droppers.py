@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .band import _copy, _rows_times, banded_solve
-from .jit import kernel
+from .jit import inlined, kernel
 from .layout import _B, _BJ, _BP, _BV, _E0
 
 
@@ -49,10 +49,12 @@ def _dropper_slack(s, M):
     return (M[_E0] + _rows_times(M[_B], M[_BP], M[_BJ], M[_BV], s)) < 0.0
 
 
-@kernel
+@inlined
 def _slack_preload(rhs, slack, kslack, e0, B):
     """rhs less the slack droppers' preload change sum_i k_i e_i B_i, in place."""
-    for i in np.flatnonzero(slack):
+    for i in range(slack.shape[0]):
+        if not slack[i]:
+            continue
         c = kslack[i] * e0[i]
         Bi = B[i]
         for j in range(rhs.shape[0]):

@@ -49,7 +49,9 @@ def _acc_free(st, M):
     Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     for i in range(m):
         rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
-    for i in np.flatnonzero(slack):
+    for i in range(slack.shape[0]):
+        if not slack[i]:
+            continue
         c = _dot(kslack[i] * B[i], s)
         if c != 0.0:
             Bi = B[i]

@@ -50,10 +50,20 @@ def _regular_or(h, dt, M, a0, a1):
     regular step, made afresh for the pieces (NewmarkSolver._base)."""
     if h == dt:
         return M[_FAC_REG], M[_INVP_REG]
+    # K + a0 M + a1 C and pk + a0 diag(pm) + a1 pc, elementwise as numpy would (loops: a
+    # 2-D array expression compiles to several times the code)
+    abK, abM, abC = M[_ABK], M[_ABM], M[_ABC]
+    ab = np.empty(abK.shape)
+    for i in range(abK.shape[0]):
+        for j in range(abK.shape[1]):
+            ab[i, j] = abK[i, j] + a0 * abM[i, j] + a1 * abC[i, j]
     pm, pc, pk = M[_PM], M[_PC], M[_PK]
-    fac = banded_cholesky(M[_ABK] + a0 * M[_ABM] + a1 * M[_ABC])
-    A_p = pk + a0 * np.diag(pm) + a1 * pc
-    return fac, np.ascontiguousarray(np.linalg.inv(A_p))
+    n_p = pm.shape[0]
+    A_p = np.empty((n_p, n_p))
+    for i in range(n_p):
+        for j in range(n_p):
+            A_p[i, j] = pk[i, j] + a0 * (pm[i] if i == j else 0.0) + a1 * pc[i, j]
+    return banded_cholesky(ab), np.ascontiguousarray(np.linalg.inv(A_p))
 
 
 @kernel
@@ -66,7 +76,9 @@ def _hht_forces(st, n0, M, par):
     B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
     m = s.shape[0]
     r_s = _band_mv(M[_ABK], s)
-    for i in np.flatnonzero(slack):
+    for i in range(slack.shape[0]):
+        if not slack[i]:
+            continue
         c = kslack[i] * (_dot(B[i], s) + e0[i])
         Bi = B[i]
         for j in range(m):

@@ -30,8 +30,8 @@ kernel = numba.njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 #: a piece inlined into its caller at numba's IR (no module, no cache of its own)
 inlined = numba.njit(inline="always")
 
-#: a kernel Python calls: cached, with its wrappers
-entry = numba.njit(cache=True)
+#: a kernel Python calls: cached, with its CPython wrapper (not the C one, for C callers)
+entry = numba.njit(cache=True, no_cfunc_wrapper=True)
 
 
 def reduction_kernel(fastmath: set):
