@@ -43,17 +43,6 @@ from .layout import (
 from .wire import _local_solve, _wire_at
 
 
-@kernel
-def _step(st, h, in_contact, element, M, W, par, ipar):
-    """One Newmark step of length h from st, in contact or in free flight (NewmarkSolver._step):
-    both steps are inlined here, so that their code, and the kernels they share, are compiled
-    in one module; ``in_contact`` is a variable at every call (no literal ``True``), so that
-    the kernel is compiled once."""
-    if in_contact:
-        return _step_contact(st, h, element, M, W, par, ipar)
-    return _step_free(st, h, M, W, par, ipar)
-
-
 @inlined
 def _impact(st, element, M, W, par):
     """Contact regained: inelastic impact of head on wire, then in contact (Solver.impact;
@@ -88,51 +77,6 @@ def _gap(st, element, M, W, par):
 
 
 @inlined
-def _advance_to(st, t_end, element, M, W, par, ipar):
-    """Advance to t_end on one element, contact events located inside (Solver._advance_to)."""
-    fst, err = W[1], W[5]
-    dt = par[_DT]
-    tiny = 1e-9 * dt
-    for _ in range(ipar[_MAXEVENTS]):
-        rest = t_end - st[0]
-        if rest <= tiny:
-            return st
-        contact = st[2]
-        new = _step(st, rest, contact, element, M, W, par, ipar)
-        if err[0] != OK:
-            return st
-        if contact and new[1] < 0.0:
-            f0 = st[1]
-            theta = f0 / (f0 - new[1]) if f0 > 0 else 0.0
-            if theta * rest > tiny:
-                # the piece up to the loss, in contact (contact is True here)
-                st = _piece(st, _step(st, theta * rest, contact, element, M, W, par, ipar), fst)
-                if err[0] != OK:
-                    return st
-            # contact lost: the head flies free from here (Solver.release; _acc_free sets the
-            # force and the flag, which it does not read)
-            W[0][_LOSSES] += 1
-            st = _acc_free(st, M)
-            continue
-        if not contact:
-            g1 = _gap(new, element, M, W, par)
-            if g1 >= 0.0:
-                g0 = _gap(st, element, M, W, par)
-                theta = g0 / (g0 - g1) if g0 < 0 else 0.0
-                if theta * rest > tiny:
-                    # the piece up to the regain, in free flight (contact is False here)
-                    piece = _step(st, theta * rest, contact, element, M, W, par, ipar)
-                    st = _piece(st, piece, fst)
-                    if err[0] != OK:
-                        return st
-                st = _impact(st, element, M, W, par)
-                continue
-        return _piece(st, new, fst)
-    W[0][_CHATTER] += 1
-    return _piece(st, _step(st, t_end - st[0], st[2], element, M, W, par, ipar), fst)
-
-
-@inlined
 def _piece(a, b, fst):
     """Accept the piece from a to b: its share of the force integral (Solver._piece)."""
     fst[_FINT] += 0.5 * (b[0] - a[0]) * (a[1] + b[1])
@@ -140,14 +84,9 @@ def _piece(a, b, fst):
 
 
 @inlined
-def _advance(st, h, M, W, par, ipar):
-    """One recorded step of length h, cut where the head passes mesh nodes (Solver.advance
-    with Solver.pieces)."""
-    node_x = M[_NODE_X]
-    cnt, err = W[0], W[5]
-    v, x_start = par[_V], par[_X0]
-    t0 = st[0]
-    t1 = t0 + h
+def _pieces(t0, t1, node_x, v, x_start):
+    """The ends of the pieces of the step t0..t1 (Solver.pieces): where the head passes mesh
+    nodes (on_node) and t1; returns (ends, on_node, n_pieces)."""
     x0, x1 = x_start + v * t0, x_start + v * t1
     margin = 1e-3 * (x1 - x0)
     lo = np.searchsorted(node_x, x0 + margin, side="right")
@@ -164,27 +103,13 @@ def _advance(st, h, M, W, par, ipar):
         ends[n_ends] = t1
         on_node[n_ends] = False
         n_pieces = n_ends + 1
-    last = node_x.shape[0] - 2
-    ta = t0
-    for j in range(n_pieces):
-        tb = ends[j]
-        xm = x_start + v * 0.5 * (ta + tb)
-        e = np.searchsorted(node_x, xm, side="right") - 1
-        e = min(max(e, 0), last)
-        st = _advance_to(st, tb, e, M, W, par, ipar)
-        if err[0] != OK:
-            return st
-        if on_node[j]:
-            cnt[_NODES] += 1
-            if st[2]:
-                st = _acc_contact(st, e + 1, M, W, par)
-            else:
-                st = _acc_free(st, M)
-            if st[2] and st[1] < 0.0:
-                cnt[_LOSSES] += 1  # contact lost (Solver.release)
-                st = _acc_free(st, M)
-        ta = tb
-    return st
+    return ends, on_node, n_pieces
+
+
+#: what the step of a pass of the event loop is (see run_chunk): a trial to the piece's end,
+#: the piece up to a located loss or regain of contact, or the last step to the end once the
+#: events allowed are spent; and what the pass resolves before its step: a loss or a regain
+_TRIAL, _TO_LOSS, _TO_REGAIN, _LAST, _LOSS, _REGAIN = range(6)
 
 
 @entry
@@ -197,16 +122,105 @@ def run_chunk(
 
     Returns the state and the number of the last step taken (k0 - 1: none); a run that has
     reached its end returns ``n_steps + 1``; an error leaves its code in W[5].
+
+    Solver.run, Solver.advance and Solver._advance_to in one function, so that the steps'
+    code, inlined, is compiled once, in this kernel's module (a kernel called from here would
+    be compiled again in it). A recorded step is cut where the head passes mesh nodes; each
+    piece is walked through by the event loop, which takes one step per pass, of the kind
+    ``kind`` says: a trial to the piece's end is accepted, or it locates a loss or regain of
+    contact; the piece up to it (if not negligible) is the next pass' step, then the event is
+    resolved (release or impact) and a new trial follows; past ``max_events_per_step``
+    events, the last step goes to the piece's end whatever happens in it.
     """
+    node_x = M[_NODE_X]
     cnt, fst, err = W[0], W[1], W[5]
-    dt, t_end = par[_DT], par[_TEND]
+    v, dt, x_start, t_end = par[_V], par[_DT], par[_X0], par[_TEND]
+    tiny = 1e-9 * dt
+    max_events = ipar[_MAXEVENTS]
+    last = node_x.shape[0] - 2
     for k in range(k0, k1):
         h = min(dt, t_end - st[0])
         if h <= 1e-12:
             return st, n_steps + 1
-        st = _advance(st, h, M, W, par, ipar)
-        if err[0] != OK:
-            return st, k
+        # the recorded step, cut where the head passes mesh nodes (Solver.advance)
+        t0 = st[0]
+        ends, on_node, n_pieces = _pieces(t0, t0 + h, node_x, v, x_start)
+        ta = t0
+        for j in range(n_pieces):
+            tb = ends[j]
+            xm = x_start + v * 0.5 * (ta + tb)
+            e = np.searchsorted(node_x, xm, side="right") - 1
+            e = min(max(e, 0), last)
+            # advance to tb on element e, contact events located inside (Solver._advance_to)
+            events = 0
+            kind = _TRIAL
+            rest = hp = 0.0
+            while True:
+                if kind == _LOSS:
+                    # contact lost: the head flies free from here (Solver.release;
+                    # _acc_free sets the force and the flag, which it does not read)
+                    cnt[_LOSSES] += 1
+                    st = _acc_free(st, M)
+                elif kind == _REGAIN:
+                    st = _impact(st, e, M, W, par)
+                if kind == _LOSS or kind == _REGAIN:
+                    events += 1
+                    kind = _TRIAL
+                if kind == _TRIAL:
+                    if events == max_events:
+                        cnt[_CHATTER] += 1
+                        kind = _LAST
+                        hp = tb - st[0]
+                    else:
+                        rest = tb - st[0]
+                        if rest <= tiny:
+                            break
+                        hp = rest
+                contact = st[2]
+                if contact:
+                    new = _step_contact(st, hp, e, M, W, par, ipar)
+                else:
+                    new = _step_free(st, hp, M, W, par, ipar)
+                if kind == _LAST:
+                    st = _piece(st, new, fst)
+                    break
+                if kind == _TO_LOSS or kind == _TO_REGAIN:
+                    # the piece up to the event; the event next pass
+                    st = _piece(st, new, fst)
+                    if err[0] != OK:
+                        return st, k
+                    kind = _LOSS if kind == _TO_LOSS else _REGAIN
+                    continue
+                if err[0] != OK:
+                    return st, k
+                if contact and new[1] < 0.0:
+                    f0 = st[1]
+                    theta = f0 / (f0 - new[1]) if f0 > 0 else 0.0
+                    hp = theta * rest
+                    kind = _TO_LOSS if hp > tiny else _LOSS
+                    continue
+                if not contact:
+                    g1 = _gap(new, e, M, W, par)
+                    if g1 >= 0.0:
+                        g0 = _gap(st, e, M, W, par)
+                        theta = g0 / (g0 - g1) if g0 < 0 else 0.0
+                        hp = theta * rest
+                        kind = _TO_REGAIN if hp > tiny else _REGAIN
+                        continue
+                st = _piece(st, new, fst)
+                break
+            if err[0] != OK:
+                return st, k
+            if on_node[j]:
+                cnt[_NODES] += 1
+                if st[2]:
+                    st = _acc_contact(st, e + 1, M, W, par)
+                else:
+                    st = _acc_free(st, M)
+                if st[2] and st[1] < 0.0:
+                    cnt[_LOSSES] += 1  # contact lost (Solver.release)
+                    st = _acc_free(st, M)
+            ta = tb
         cnt[_STEPS] += 1
         cnt[_MAXSLACK] = max(cnt[_MAXSLACK], np.count_nonzero(st[9]))
         if st[2]:
