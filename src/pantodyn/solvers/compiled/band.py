@@ -59,6 +59,36 @@ def _small_mv(A, x):
 
 
 @inlined
+def _any(a):
+    """np.any(a) for a 1-D array (a loop: numpy's is one more module to compile)."""
+    for i in range(a.shape[0]):
+        if a[i]:
+            return True
+    return False
+
+
+@inlined
+def _equal(a, b):
+    """np.array_equal(a, b) for 1-D arrays (a loop, as :func:`_any`)."""
+    if a.shape[0] != b.shape[0]:
+        return False
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return False
+    return True
+
+
+@inlined
+def _count(a):
+    """np.count_nonzero(a) for a 1-D bool array (a loop, as :func:`_any`)."""
+    n = 0
+    for i in range(a.shape[0]):
+        if a[i]:
+            n += 1
+    return n
+
+
+@inlined
 def _csr_mv(indptr, indices, data, x):
     """A @ x for A in CSR form."""
     n = indptr.shape[0] - 1

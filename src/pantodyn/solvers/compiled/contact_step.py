@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _dot, _is_finite, _small_mv, banded_solve
+from .band import _any, _band_mv, _dot, _equal, _is_finite, _small_mv, banded_solve
 from .droppers import _dropper_slack, _slack_preload, _slack_system
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
 from .jit import inlined, kernel
@@ -23,6 +23,9 @@ from .layout import (
     _ABM,
     _B,
     _BETA,
+    _BJ,
+    _BP,
+    _BV,
     _DRIFT,
     _DT,
     _E0,
@@ -123,6 +126,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
     fac_M, pm, pc, pf = M[_FAC_M], M[_PM], M[_PC], M[_PF]
     gp, B, e0, kslack = M[_GP], M[_B], M[_E0], M[_KSLACK]
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     v, dt = par[_V], par[_DT]
     hht = ipar[_HHT] != 0
@@ -143,7 +147,10 @@ def _step_contact(st, h, element, M, W, par, ipar):
     _wire_at(par[_X0] + v * t1, element, M, W)
     n, n1, n2 = w[0], w[1], w[2]
     zs, zs1, zs2 = wval[0], wval[1], wval[2]
-    fac, inv_p = _regular_or(h, dt, M, a0 * kap if hht else a0, a1)
+    # (the inertia's coefficient first: a conditional expression inside the call would make
+    # numba merge the arguments before it, M among them, over its two branches: a copy of M)
+    a0_m = a0 * kap if hht else a0
+    fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
     # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC; the constraint c.Q = d1; x1 along Gc
     hM_s, hC_s = np.empty(m), np.empty(m)
     c_s, vn1 = np.empty(m), np.empty(m)
@@ -209,7 +216,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         x0_s = banded_solve(fac, rhs)
         cx0 = _dot(c_s, x0_s) + c_p0 * x0_p[0]
         Q_s = np.empty(m)
-        if np.any(slack):
+        if _any(slack):
             # Woodbury: x_j -> x_j - Z u_j, u_j = S^-1 W^T x_j
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
@@ -225,8 +232,8 @@ def _step_contact(st, h, element, M, W, par, ipar):
             lam = (d1 - cx0) / cx1
             for i in range(m):
                 Q_s[i] = x0_s[i] + lam * x1_s[i]
-        new_slack = _dropper_slack(Q_s, M)
-        if np.array_equal(new_slack, slack):
+        new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv)
+        if _equal(new_slack, slack):
             settled = True
             break
         slack = new_slack

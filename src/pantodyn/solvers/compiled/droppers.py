@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _rows_times, banded_solve
+from .band import _copy, _count, _equal, _rows_times, banded_solve
 from .jit import inlined, kernel
-from .layout import _B, _BJ, _BP, _BV, _E0
 
 
 @kernel
@@ -16,9 +15,14 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
     """The Woodbury pieces of the slack droppers (_BlockSolve.slack_system), one row per
     dropper: Z (k, m) = A^-1 B_i, Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
     The last set of the regular step is kept in the cache arrays."""
-    idx = np.flatnonzero(slack)
-    k = idx.size
-    if regular and cache_n[0] == k and np.array_equal(cache_key, slack):
+    k = _count(slack)
+    idx = np.empty(k, dtype=np.int64)
+    j = 0
+    for i in range(slack.shape[0]):
+        if slack[i]:
+            idx[j] = i
+            j += 1
+    if regular and cache_n[0] == k and _equal(cache_key, slack):
         return Zc[:k], Wtc[:k], Sc[: k * k].reshape(k, k), Sinvc[: k * k].reshape(k, k)
     if regular:
         Z, Wt = Zc[:k], Wtc[:k]
@@ -30,7 +34,10 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
         Bi, Wtj, ki = B[i], Wt[j], kslack[i]
         for q in range(Bi.shape[0]):
             Wtj[q] = ki * Bi[q]
-    S = np.eye(k) + np.dot(Wt, Z.T)
+    S = np.dot(Wt, Z.T)
+    for i in range(k):  # I + Wt Z^T, elementwise as np.eye(k) + ... would
+        for q in range(k):
+            S[i, q] = (1.0 if i == q else 0.0) + S[i, q]
     S_inv = np.ascontiguousarray(np.linalg.inv(S))
     if regular:
         _copy(Sc[: k * k], S.reshape(k * k))
@@ -43,10 +50,11 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
 
 
 @kernel
-def _dropper_slack(s, M):
+def _dropper_slack(s, e0, B, Bp, Bj, Bv):
     """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, one
-    BLAS product (n_droppers, m) by m, the largest single cost of a step; FE, sparse."""
-    return (M[_E0] + _rows_times(M[_B], M[_BP], M[_BJ], M[_BV], s)) < 0.0
+    BLAS product (n_droppers, m) by m, the largest single cost of a step; FE, sparse (B's
+    CSR form ``Bp, Bj, Bv``)."""
+    return (e0 + _rows_times(B, Bp, Bj, Bv, s)) < 0.0
 
 
 @inlined

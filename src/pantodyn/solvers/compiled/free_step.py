@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _dot, _is_finite, _small_mv, banded_solve
+from .band import _any, _band_mv, _dot, _equal, _is_finite, _small_mv, banded_solve
 from .droppers import _dropper_slack, _slack_preload, _slack_system
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
 from .jit import inlined, kernel
@@ -15,6 +15,9 @@ from .layout import (
     _ABM,
     _B,
     _BETA,
+    _BJ,
+    _BP,
+    _BV,
     _DT,
     _E0,
     _FAC_M,
@@ -69,6 +72,7 @@ def _step_free(st, h, M, W, par, ipar):
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st
     pm, pc, pf, B = M[_PM], M[_PC], M[_PF], M[_B]
     e0, kslack = M[_E0], M[_KSLACK]
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     dt, gamma = par[_DT], par[_GAMMA]
     hht = ipar[_HHT] != 0
@@ -76,7 +80,10 @@ def _step_free(st, h, M, W, par, ipar):
     t1 = t + h
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
-    fac, inv_p = _regular_or(h, dt, M, a0 * kap if hht else a0, a1)
+    # (the inertia's coefficient first: a conditional expression inside the call would make
+    # numba merge the arguments before it, M among them, over its two branches: a copy of M)
+    a0_m = a0 * kap if hht else a0
+    fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
     m = s.shape[0]
     hM_s, hC_s = np.empty(m), np.empty(m)
     for i in range(m):
@@ -113,15 +120,15 @@ def _step_free(st, h, M, W, par, ipar):
         for i in range(m):
             R[i] += base[i]
         Q_s = banded_solve(fac, R)
-        if np.any(slack):
+        if _any(slack):
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
             corr = np.dot(Z.T, np.linalg.solve(S, np.dot(Wt, Q_s)))
             for i in range(m):
                 Q_s[i] -= corr[i]
-        new_slack = _dropper_slack(Q_s, M)
-        if np.array_equal(new_slack, slack):
+        new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv)
+        if _equal(new_slack, slack):
             settled = True
             break
         slack = new_slack

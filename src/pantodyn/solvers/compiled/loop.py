@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _dot, _is_finite, _rows_times
+from .band import _copy, _count, _dot, _is_finite, _rows_times
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
 from .jit import entry, inlined, kernel
@@ -77,10 +77,11 @@ def _gap(st, element, M, W, par):
 
 
 @inlined
-def _piece(a, b, fst):
-    """Accept the piece from a to b: its share of the force integral (Solver._piece)."""
-    fst[_FINT] += 0.5 * (b[0] - a[0]) * (a[1] + b[1])
-    return b
+def _piece(fst, t_a, f_a, t_b, f_b):
+    """The piece from (t_a, f_a) to (t_b, f_b) accepted: its share of the force integral
+    (Solver._piece; times and forces passed, not the states: an inlined tuple argument is a
+    copy)."""
+    fst[_FINT] += 0.5 * (t_b - t_a) * (f_a + f_b)
 
 
 @inlined
@@ -182,11 +183,13 @@ def run_chunk(
                 else:
                     new = _step_free(st, hp, M, W, par, ipar)
                 if kind == _LAST:
-                    st = _piece(st, new, fst)
+                    _piece(fst, st[0], st[1], new[0], new[1])
+                    st = new
                     break
                 if kind == _TO_LOSS or kind == _TO_REGAIN:
                     # the piece up to the event; the event next pass
-                    st = _piece(st, new, fst)
+                    _piece(fst, st[0], st[1], new[0], new[1])
+                    st = new
                     if err[0] != OK:
                         return st, k
                     kind = _LOSS if kind == _TO_LOSS else _REGAIN
@@ -207,7 +210,8 @@ def run_chunk(
                         hp = theta * rest
                         kind = _TO_REGAIN if hp > tiny else _REGAIN
                         continue
-                st = _piece(st, new, fst)
+                _piece(fst, st[0], st[1], new[0], new[1])
+                st = new
                 break
             if err[0] != OK:
                 return st, k
@@ -222,7 +226,7 @@ def run_chunk(
                     st = _acc_free(st, M)
             ta = tb
         cnt[_STEPS] += 1
-        cnt[_MAXSLACK] = max(cnt[_MAXSLACK], np.count_nonzero(st[9]))
+        cnt[_MAXSLACK] = max(cnt[_MAXSLACK], _count(st[9]))
         if st[2]:
             fst[_ERR] = max(fst[_ERR], abs(_gap(st, np.int64(-1), M, W, par)))
         y = st[6]
