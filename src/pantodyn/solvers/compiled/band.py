@@ -89,6 +89,34 @@ def _count(a):
 
 
 @inlined
+def _search_left(a, x):
+    """np.searchsorted(a, x, side="left") for a sorted 1-D float array: numba's own binary
+    search and comparison (NaN last), inlined (numba's is three more modules to compile)."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        am = a[mid]
+        if am < x or (np.isnan(x) and not np.isnan(am)):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@inlined
+def _search_right(a, x):
+    """np.searchsorted(a, x, side="right"), as :func:`_search_left`."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if np.isnan(x) or a[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@inlined
 def _csr_mv(indptr, indices, data, x):
     """A @ x for A in CSR form."""
     n = indptr.shape[0] - 1

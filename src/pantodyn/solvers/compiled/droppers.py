@@ -16,24 +16,21 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
     dropper: Z (k, m) = A^-1 B_i, Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
     The last set of the regular step is kept in the cache arrays."""
     k = _count(slack)
-    idx = np.empty(k, dtype=np.int64)
-    j = 0
-    for i in range(slack.shape[0]):
-        if slack[i]:
-            idx[j] = i
-            j += 1
     if regular and cache_n[0] == k and _equal(cache_key, slack):
         return Zc[:k], Wtc[:k], Sc[: k * k].reshape(k, k), Sinvc[: k * k].reshape(k, k)
     if regular:
         Z, Wt = Zc[:k], Wtc[:k]
     else:
         Z, Wt = np.empty((k, B.shape[1])), np.empty((k, B.shape[1]))
-    for j in range(k):
-        i = idx[j]
+    j = 0
+    for i in range(slack.shape[0]):  # row j: the j-th slack dropper i
+        if not slack[i]:
+            continue
         _copy(Z[j], banded_solve(fac, B[i]))
         Bi, Wtj, ki = B[i], Wt[j], kslack[i]
         for q in range(Bi.shape[0]):
             Wtj[q] = ki * Bi[q]
+        j += 1
     S = np.dot(Wt, Z.T)
     for i in range(k):  # I + Wt Z^T, elementwise as np.eye(k) + ... would
         for q in range(k):

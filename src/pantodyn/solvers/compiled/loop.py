@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _count, _dot, _is_finite, _rows_times
+from .band import _copy, _count, _dot, _is_finite, _rows_times, _search_left, _search_right
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
 from .jit import entry, inlined, kernel
@@ -90,11 +90,13 @@ def _pieces(t0, t1, node_x, v, x_start):
     nodes (on_node) and t1; returns (ends, on_node, n_pieces)."""
     x0, x1 = x_start + v * t0, x_start + v * t1
     margin = 1e-3 * (x1 - x0)
-    lo = np.searchsorted(node_x, x0 + margin, side="right")
-    hi = np.searchsorted(node_x, x1 + margin, side="left")
+    lo = _search_right(node_x, x0 + margin)
+    hi = _search_left(node_x, x1 + margin)
     n_ends = hi - lo
     ends = np.empty(n_ends + 1)
-    on_node = np.ones(n_ends + 1, dtype=np.bool_)
+    on_node = np.empty(n_ends + 1, dtype=np.bool_)
+    for j in range(n_ends + 1):
+        on_node[j] = True
     for j in range(n_ends):
         ends[j] = (node_x[lo + j] - x_start) / v
     if n_ends > 0 and abs(ends[n_ends - 1] - t1) <= 1e-3 * (t1 - t0):
@@ -150,7 +152,7 @@ def run_chunk(
         for j in range(n_pieces):
             tb = ends[j]
             xm = x_start + v * 0.5 * (ta + tb)
-            e = np.searchsorted(node_x, xm, side="right") - 1
+            e = _search_right(node_x, xm) - 1
             e = min(max(e, 0), last)
             # advance to tb on element e, contact events located inside (Solver._advance_to)
             events = 0

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, banded_solve
+from .band import _copy, _search_right, banded_solve
 from .jit import inlined, kernel
 from .layout import _NODE_X, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
 
@@ -85,7 +85,7 @@ def _wire_at(x, element, M, W):
     wkey, wval, w, wprev = W[2], W[3], W[4], W[12]
     n_nodes = node_x.shape[0]
     if element < 0:
-        e = np.searchsorted(node_x, x, side="right") - 1
+        e = _search_right(node_x, x) - 1
     else:
         e = element
     e = min(max(e, 0), n_nodes - 2)
