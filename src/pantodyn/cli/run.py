@@ -27,7 +27,7 @@ def _simulate(cfg, speed, args, label: str):
         if not cache_present():
             err.print(
                 "note: the first run after an install compiles the time loop (numba), "
-                "about 2-3 minutes, once; later runs load it"
+                "about half a minute, once; later runs load it"
             )
     with Progress(
         TextColumn("{task.description}"),

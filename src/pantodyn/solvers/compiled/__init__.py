@@ -12,8 +12,11 @@ same algorithm, operation by operation, written for numba, on either structure:
 - the FE one (M, C, K sparse, symmetric, banded in the node-by-node DOF order: a band of 5-6),
   ~4500 DOFs on the EN 50318 line.
 
-Both paths share every kernel; only the structure's arrays differ. The modules, bottom up:
+Both paths share every kernel, compiled for the same argument types (one compile serves both);
+only the structure's arrays differ. The modules, bottom up:
 
+- :mod:`.jit` — the decorators, chosen for compile time: ``kernel`` (a module of its own, no
+  Python wrappers), ``inlined`` (compiled as part of its caller), ``entry`` (what Python calls);
 - :mod:`.layout` — the indices of the model tuple, the work arrays and the parameters, the
   counters and the error codes;
 - :mod:`.band` — the structure's linear algebra: band products, banded Cholesky and solve (a
@@ -28,7 +31,8 @@ Both paths share every kernel; only the structure's arrays differ. The modules, 
   projection) and the consistent accelerations in contact;
 - :mod:`.free_step` — the step and the accelerations in free flight;
 - :mod:`.loop` — the time loop: steps cut at mesh nodes, contact loss and regain located in
-  the step, the checks and the record (:func:`~.loop.run_chunk`);
+  the step, the checks and the record, all in :func:`~.loop.run_chunk`, into which the two
+  steps are inlined once each;
 - :mod:`.solver` — :class:`~.solver.FastNewmarkSolver`, which packs the arrays, calls the loop
   in chunks and raises the Python path's errors.
 
@@ -41,4 +45,7 @@ numba caches every kernel beside its module (``cache=True``) and invalidates a k
 when *its own* file changes, not when a kernel it calls (inlined, from another module) does:
 after editing a kernel module, delete ``solvers/compiled/__pycache__`` (or the folder named by
 ``NUMBA_CACHE_DIR``) so that its callers are compiled afresh.
+
+The first run after an install compiles the loop (about half a minute; the module layout that
+keeps it there is :mod:`.jit`'s docstring; ``benchmarks/bench_first_run.py`` measures it).
 """

@@ -37,7 +37,7 @@ def diagonal(A) -> np.ndarray | None:
 def cache_present() -> bool:
     """Whether numba's on-disk cache of these kernels exists (beside this module), i.e. whether
     the first compiled run of this install has happened; without it the first run compiles the
-    loop, which takes minutes. A heuristic: numba may also keep its cache elsewhere
+    loop, about half a minute. A heuristic: numba may also keep its cache elsewhere
     (``NUMBA_CACHE_DIR``, or a user cache when this folder is read-only)."""
     import os
     from pathlib import Path
