@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jit import entry, kernel, reduction_kernel
+from .jit import entry, inlined, kernel, reduction_kernel
 
 #: reductions may be reordered (vectorised): sums and dot products differ from BLAS' only in
 #: round-off; nothing else is relaxed (NaN and inf propagate as without it)
@@ -37,7 +37,7 @@ def _is_finite(a):
     return np.isfinite(acc)
 
 
-@kernel
+@inlined
 def _copy(dst, src):
     """dst[:] = src for 1-D arrays of one length (a loop: numba's slice assignment compiles
     a shape check whose error message alone is more code than the loop)."""
@@ -58,7 +58,65 @@ def _small_mv(A, x):
     return out
 
 
-@kernel
+@inlined
+def _any(a):
+    """np.any(a) for a 1-D array (a loop: numpy's is one more module to compile)."""
+    for i in range(a.shape[0]):
+        if a[i]:
+            return True
+    return False
+
+
+@inlined
+def _equal(a, b):
+    """np.array_equal(a, b) for 1-D arrays (a loop, as :func:`_any`)."""
+    if a.shape[0] != b.shape[0]:
+        return False
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return False
+    return True
+
+
+@inlined
+def _count(a):
+    """np.count_nonzero(a) for a 1-D bool array (a loop, as :func:`_any`)."""
+    n = 0
+    for i in range(a.shape[0]):
+        if a[i]:
+            n += 1
+    return n
+
+
+@inlined
+def _search_left(a, x):
+    """np.searchsorted(a, x, side="left") for a sorted 1-D float array: numba's own binary
+    search and comparison (NaN last), inlined (numba's is three more modules to compile)."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        am = a[mid]
+        if am < x or (np.isnan(x) and not np.isnan(am)):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@inlined
+def _search_right(a, x):
+    """np.searchsorted(a, x, side="right"), as :func:`_search_left`."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = lo + ((hi - lo) >> 1)
+        if np.isnan(x) or a[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@inlined
 def _csr_mv(indptr, indices, data, x):
     """A @ x for A in CSR form."""
     n = indptr.shape[0] - 1
