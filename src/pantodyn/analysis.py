@@ -135,6 +135,32 @@ def lowpass(
     return _signal.sosfiltfilt(sos, values, axis=0, padlen=padlen)
 
 
+#: how far below its start the end transient of the filter's backward pass must have decayed
+#: where the statistics end (:func:`filter_settling_time`)
+SETTLING_RTOL = 1e-6
+
+
+def filter_settling_time(cutoff_hz: float, order: int, rtol: float = SETTLING_RTOL) -> float:
+    """How long [s] the zero-phase filter of :func:`lowpass` needs after the last analysed
+    sample for the record's end not to reach into it, to ``rtol`` of its end transient.
+
+    The backward pass starts at the record's end; its transient decays as the filter's least
+    damped pole pair, :math:`e^{-\\zeta\\omega_c t}` with :math:`\\omega_c = 2\\pi f_c` and, for a
+    Butterworth design of order n, :math:`\\zeta = \\sin(\\pi / 2n)` (its poles lie on a circle,
+    the closest to the imaginary axis at :math:`\\pi / 2n` from it). It is below ``rtol``
+    after :math:`t = \\ln(1/\\mathrm{rtol}) / (\\zeta\\omega_c)`: 0.287 s at 20 Hz, order 4 (on the
+    EN 50318 preset a record cut 0.3 s after the section gives every statistic within 1e-6 of
+    the whole record's, 0.2 s within 1e-4; tests/unit/test_analysis_settling.py).
+
+    A run need not go further than this past the section: the state up to a time does not
+    depend on what comes after it, so a shorter run gives the same force in the section.
+    """
+    if cutoff_hz <= 0 or order < 1 or not 0 < rtol < 1:
+        raise ValueError(f"cutoff_hz {cutoff_hz:g}, order {order}, rtol {rtol:g}: out of range")
+    zeta = np.sin(np.pi / (2.0 * int(order)))
+    return float(np.log(1.0 / rtol) / (zeta * 2.0 * np.pi * cutoff_hz))
+
+
 def _support_positions(support_x: np.ndarray | Sequence[float]) -> np.ndarray:
     xs = np.asarray(support_x, dtype=float)
     if xs.ndim != 1 or xs.size < 2:

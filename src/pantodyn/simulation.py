@@ -5,13 +5,20 @@
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from .analysis import analysis_window, centred_step_means, lowpass, statistics_from_record
+from .analysis import (
+    analysis_window,
+    centred_step_means,
+    filter_settling_time,
+    lowpass,
+    statistics_from_record,
+)
 from .catenary.geometry import line_geometry
 from .config import ConfigError, ModelConfig, load_config
 from .constants import KMH
@@ -234,7 +241,22 @@ def run_extent(cfg: ModelConfig) -> tuple[float, float, tuple[float, float]]:
     # the leading pantograph's start: by default the last one starts at the first support
     first = geom.support_x[0] + last if last else geom.support_x[0]
     x_start = float(first if sim.start_x is None else sim.start_x)
-    x_end = float(geom.support_x[-1] if sim.end_x is None else sim.end_x)
+    try:
+        window = analysis_window(geom.support_x, cfg.analysis.spans)
+    except ValueError as exc:
+        raise ConfigError(
+            f"analysis.spans = {cfg.analysis.spans}: {exc}; give contiguous span numbers in "
+            f"1..{geom.n_spans}, each once"
+        ) from None
+    if sim.end_x is None:
+        # the last pantograph leaves the section, and the filter settles: nothing later
+        # reaches the statistics (analysis.filter_settling_time), so the run stops there
+        v = sim.speed_kmh * KMH
+        an = cfg.analysis
+        settle = v * filter_settling_time(an.cutoff_hz, an.filter_order)
+        x_end = float(min(geom.support_x[-1], window[1] + last + settle))
+    else:
+        x_end = float(sim.end_x)
     for name, x in (("simulation.start_x", x_start), ("simulation.end_x", x_end)):
         if not geom.x_start <= x <= geom.x_end:
             raise ConfigError(
@@ -245,13 +267,6 @@ def run_extent(cfg: ModelConfig) -> tuple[float, float, tuple[float, float]]:
             f"simulation.end_x = {x_end:g}: must lie beyond simulation.start_x = {x_start:g} m "
             "(the pantograph runs toward +x)"
         )
-    try:
-        window = analysis_window(geom.support_x, cfg.analysis.spans)
-    except ValueError as exc:
-        raise ConfigError(
-            f"analysis.spans = {cfg.analysis.spans}: {exc}; give contiguous span numbers in "
-            f"1..{geom.n_spans}, each once"
-        ) from None
     if last and (x_start - last < geom.x_start or x_end - last < window[1] or x_start > window[0]):
         # every pantograph on the line at the start, each through the whole section
         raise ConfigError(
@@ -305,6 +320,7 @@ def simulate(
     v = sim.speed_kmh * KMH
     x_start, x_end, window = run_extent(cfg)
     offsets = [float(d) for d in cfg.train.pantograph_offsets]
+    _note_short_run_in(cfg, x_start, window, geom.support_x[0])
     pan_cfgs = pantograph_configs(cfg)
     pans = [lumped_pantograph(pc.pantograph, sim.speed_kmh) for pc in pan_cfgs]
     frictions = [friction_factor(pc) for pc in pan_cfgs]
@@ -478,6 +494,37 @@ _RECORDS = (
 )
 
 
+class ShortRunIn(UserWarning):
+    """A train's leading pantograph starts closer to the analysis section than one pantograph
+    would (at the first support): its start-up transient is in its statistics. Measured on
+    en50318-2002 at 300 km/h: starting one span later than the first support moves sigma by
+    2.1 and the actual minimum by 16 tolerances of the accuracy criterion (docs/performance.md),
+    so the statistics of a train whose leading pantograph starts late are not those of a
+    pantograph in steady running. The command line shows it as one ``note:`` line."""
+
+    cli_note = True
+
+
+def _note_short_run_in(cfg: ModelConfig, x_start: float, window, first_support: float) -> None:
+    """Say so (:class:`ShortRunIn`) when a train's default start leaves its leading pantograph
+    less run-in before the section [m] than one pantograph starting at the first support."""
+    last = float(cfg.train.pantograph_offsets[-1])
+    if not last or cfg.simulation.start_x is not None:
+        return  # one pantograph, or a start the user chose
+    run_in, single = window[0] - x_start, window[0] - first_support
+    if run_in < single - 1e-9:
+        warnings.warn(
+            f"train.pantograph_offsets = {list(cfg.train.pantograph_offsets)}: the leading "
+            f"pantograph starts {run_in:g} m before the analysis section (one pantograph: "
+            f"{single:g} m, at the first support), so its start-up is in its statistics; "
+            f"a line {math.ceil(last / (window[1] - window[0]) * len(cfg.analysis.spans))} "
+            "span(s) longer (line.spans) with the section moved as far (analysis.spans) "
+            "gives it the full run-in",
+            ShortRunIn,
+            stacklevel=3,
+        )
+
+
 def _contact_law(cfg: ModelConfig, friction: float):
     """The config's contact law with a pantograph's vertical friction factor."""
     if cfg.contact.law == "compatibility":
@@ -519,6 +566,7 @@ def _post(cfg, rec_t, position, rec_f, rec_c, rec_u, rec_j, rec_i, support_x):
 
 __all__ = [
     "CompiledLoopUnavailable",
+    "ShortRunIn",
     "SimulationError",
     "check_run",
     "resolve_run",

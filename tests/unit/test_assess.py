@@ -257,9 +257,12 @@ def test_a_train_is_assessed_per_pantograph(tmp_path, capsys):
     printed = capsys.readouterr()
     assert printed.out.startswith("{"), (rc, printed.out[-500:], printed.err[-2000:])
     data = json.loads(printed.out)
-    # the workers' note that a train runs the Python loop: one line, once for the two cases
+    # the workers' notes, each one line, once for the two cases: a train runs the Python loop,
+    # and its leading pantograph starts 35 m before the section (alone: 55 m)
     notes = [line for line in printed.err.splitlines() if line.startswith("note:")]
-    assert len(notes) == 1 and "single-contact" in notes[0], printed.err
+    assert len(notes) == 2, printed.err
+    assert sum("single-contact" in n for n in notes) == 1, printed.err
+    assert sum("starts 35 m before the analysis section" in n for n in notes) == 1, printed.err
     assert "Warning" not in printed.err, printed.err
     assert rc in (0, cli.EXIT_FAILED)
     case = data["cases"][0]

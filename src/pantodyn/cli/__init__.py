@@ -115,12 +115,19 @@ def _one_line_warnings():
         else:
             _say(f"warning: {category.__name__}: {message}")
 
+    from ..simulation import ShortRunIn
     from ..solvers.compiled.jit import JitCacheUnavailable
     from ..sweep.run import CaseNote, CaseRetried
 
     with warnings.catch_warnings():
         # said, not raised, whatever filters the caller has (the notes' classes)
-        for note in (CompiledLoopUnavailable, JitCacheUnavailable, CaseNote, CaseRetried):
+        for note in (
+            CompiledLoopUnavailable,
+            JitCacheUnavailable,
+            CaseNote,
+            CaseRetried,
+            ShortRunIn,
+        ):
             warnings.simplefilter("once", note)
         warnings.simplefilter("default", RuntimeWarning)
         warnings.showwarning = show

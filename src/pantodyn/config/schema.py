@@ -228,7 +228,11 @@ class Simulation(_Section):
         None, description="[m] pantograph position at t = 0 (default: the first support)"
     )
     end_x: float | None = Field(
-        None, description="[m] position where the run ends (default: the last support)"
+        None,
+        description="[m] position where the run ends (default: where nothing later reaches the "
+        "statistics: the last pantograph 0.29 s past the analysis section at the 20 Hz filter, "
+        "analysis.filter_settling_time; the last support if that is nearer; give the last "
+        "support's x to run the whole line)",
     )
     integrator: Literal["newmark", "hht-alpha"] = Field(
         "hht-alpha",

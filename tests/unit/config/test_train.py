@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from pantodyn.analysis import filter_settling_time
 from pantodyn.config import ConfigError, load_config
 from pantodyn.simulation import check_run, run_extent
 
@@ -13,8 +14,11 @@ def test_default_is_one_pantograph():
     assert cfg.train.pantograph_offsets == [0.0]
     assert cfg.train.pantographs is None
     assert cfg.train_pantographs == [cfg.pantograph]
-    # one pantograph: the run of before (the first support to the last)
-    assert run_extent(cfg)[:2] == (0.0, 550.0)
+    # one pantograph: from the first support until the filter has settled past the section
+    # (tests/unit/test_analysis_settling.py); no train length added
+    x0, x1, window = run_extent(cfg)
+    assert x0 == 0.0
+    assert x1 == pytest.approx(window[1] + 300.0 / 3.6 * filter_settling_time(20.0, 4))
 
 
 @pytest.mark.parametrize(
