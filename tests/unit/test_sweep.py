@@ -242,7 +242,8 @@ def test_a_modal_sweep_builds_each_lines_basis_once(tmp_path, monkeypatch):
         {"speed_kmh": [250, 300], "line.spans": [3, 4]},
         out,
         n_workers=2,
-        overrides=[*FAST[1:], "simulation.solver=modal-newmark", "modal.max_freq=40"],
+        overrides=[*FAST[1:], "simulation.solver=modal-newmark", "modal.basis=global"]
+        + ["modal.max_freq=40"],
         plot=False,
     )
     assert list(table["status"]) == ["ok"] * 4

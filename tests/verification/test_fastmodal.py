@@ -57,6 +57,7 @@ BASE = [
     "simulation.solver='modal-newmark'",
     # the basis these cases were measured on (the defaults have since grown to 150 Hz with
     # contact corrections: see test_default_basis_agrees_to_the_event_sensitivity)
+    "modal.basis='global'",
     "modal.max_freq=100",
     "modal.correction='droppers'",
 ]
@@ -207,7 +208,12 @@ def test_default_basis_agrees_to_the_event_sensitivity():
     differ by 1.1e-8 of their scale, not by round-off alone. The step's algorithm is the same
     (every other counter, the contact events, agree); 1e-6 is the level of a wrong term
     (COMPILED_LOOP_RTOL's note), so the records must stay well below it."""
-    extra = ["modal.max_freq=150", "modal.correction='droppers+contact'", *FRICTION["closing"]]
+    extra = [
+        "modal.basis='global'",
+        "modal.max_freq=150",
+        "modal.correction='droppers+contact'",
+        *FRICTION["closing"],
+    ]
     fast, slow = (
         simulate(
             pantodyn.load_config(

@@ -42,6 +42,10 @@ Z = cf.impedance(T, RHO)
 LENGTH, H, V = 120.0, 0.25, 60.0
 DT = H / (20 * V)  # 20 steps per element, as test_dynamics_moving_load.py
 
+#: the trains here are short lines' physics checks: that a leading pantograph starting late has
+#: its start-up in its statistics (the ShortRunIn note) is tested in test_analysis_settling.py
+pytestmark = pytest.mark.filterwarnings("ignore::pantodyn.simulation.ShortRunIn")
+
 
 def _force_pantograph(head=HEAD):
     """A light head without springs pressed up by F0: a constant force on the wire."""
@@ -164,6 +168,7 @@ CATENARY = {
     "simulation.speed_kmh": 250.0,
     "mesh.element_length": 0.25,
     "simulation.time_step": 1e-4,
+    "modal.basis": "global",
     "modal.max_freq": 40.0,  # a small basis: the k = 1 comparison needs no accuracy
     "modal.correction": "droppers",
     "simulation.compiled": False,

@@ -329,11 +329,17 @@ class Friction(_Section):
         return _FRICTION_DIRECTION_ALIASES.get(value, value)
 
 
+#: [Hz] modal.max_freq's default (the global basis' cut-off)
+GLOBAL_MAX_FREQ = 400.0
+
+
 class Modal(_Section):
     """The modal basis of the 'modal-rk4' and 'modal-newmark' solvers."""
 
     max_freq: float = Field(
-        400.0, gt=0, description="[Hz] keep all modes of the taut line below this frequency"
+        GLOBAL_MAX_FREQ,
+        gt=0,
+        description="[Hz] basis = 'global': keep all modes of the taut line below this frequency",
     )
     correction: Literal["none", "droppers", "droppers+contact"] = Field(
         "droppers+contact",
@@ -355,6 +361,19 @@ class Modal(_Section):
         description="[Hz] basis = 'components': keep each span's fixed-interface modes (the "
         "masts' DOFs clamped) below this frequency (max_freq is then not used)",
     )
+
+    @model_validator(mode="after")
+    def _check_cutoff(self):
+        # a cut-off the basis would not use must not pass silently: a component basis (the
+        # EN 50318 presets') ignores max_freq, the global basis' cut-off
+        if self.basis == "components" and self.max_freq != GLOBAL_MAX_FREQ:
+            raise ValueError(
+                f"modal.max_freq = {self.max_freq:g}: the global basis' cut-off, not used by "
+                "modal.basis = 'components' (its cut-off is modal.component_max_freq = "
+                f"{self.component_max_freq:g} Hz): set modal.basis = 'global' for the line's "
+                f"modes below {self.max_freq:g} Hz, or modal.component_max_freq"
+            )
+        return self
 
 
 class Analysis(_Section):
