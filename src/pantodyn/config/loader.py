@@ -33,14 +33,19 @@ def _preset_text(name: str) -> str:
     return (resources.files("pantodyn.config") / "presets" / f"{name}.toml").read_text("utf-8")
 
 
-def read_source(path_or_preset: str | Path) -> tuple[dict[str, Any], str]:
-    """Raw TOML mapping of a preset or file, and a label saying where it came from."""
+def _presets_folder() -> Path:
+    return Path(str(resources.files("pantodyn.config") / "presets"))
+
+
+def _read_one(path_or_preset: str | Path) -> tuple[dict[str, Any], str, Path | None]:
+    """Raw TOML mapping of one preset or file (its ``base`` not resolved), its label, and the
+    folder a relative ``base`` in it is resolved against."""
     text_path = Path(path_or_preset)
     name = str(path_or_preset)
     if name in preset_names():
-        text, label = _preset_text(name), f"preset {name}"
+        text, label, folder = _preset_text(name), f"preset {name}", _presets_folder()
     elif text_path.is_file():
-        label = str(text_path)
+        label, folder = str(text_path), text_path.absolute().parent
         try:
             text = text_path.read_text("utf-8")
         except UnicodeDecodeError as exc:
@@ -52,9 +57,110 @@ def read_source(path_or_preset: str | Path) -> tuple[dict[str, Any], str]:
             f"config: '{name}' is neither a preset ({', '.join(preset_names())}) nor a file"
         )
     try:
-        return tomllib.loads(text), label
+        return tomllib.loads(text), label, folder
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config: {label} is not valid TOML: {exc}") from None
+
+
+def _leaf_paths(node: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """Dotted keys of the values (non-table entries) of a raw mapping, ``sources`` excluded."""
+    out: list[str] = []
+    for key, value in node.items():
+        if not prefix and key == "sources":
+            continue
+        if isinstance(value, Mapping):
+            out += _leaf_paths(value, f"{prefix}{key}.")
+        else:
+            out.append(f"{prefix}{key}")
+    return out
+
+
+def _deep_merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    """``top`` over ``base``, tables merged key by key; new dicts, neither input changed."""
+    out = {k: _deep_merge(v, {}) if isinstance(v, Mapping) else v for k, v in base.items()}
+    for key, value in top.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = _deep_merge(value, {}) if isinstance(value, Mapping) else value
+    return out
+
+
+def merge_mappings(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    """A config's raw mapping ``top`` deep-merged over its base's: tables merged key by key
+    (recursively), any other value of ``top`` (a number, string, list, ...) replacing the
+    base's. Neither input is changed.
+
+    ``sources`` merges the same way: each entry (a dotted key's ``{source, confidence,
+    note}``) is one whole, so ``top``'s entry replaces the base's; and the base's entry for a
+    value that ``top`` sets is dropped, since it describes the base's value, not this one
+    (``top`` names its own source, or the value has none).
+    """
+    values = {k: v for k, v in top.items() if k != "sources"}
+    out = _deep_merge({k: v for k, v in base.items() if k != "sources"}, values)
+    base_sources, top_sources = base.get("sources", {}), top.get("sources", {})
+    if not (isinstance(base_sources, Mapping) and isinstance(top_sources, Mapping)):
+        # one of them is not a table: the schema reports it
+        out["sources"] = top_sources if "sources" in top else base_sources
+        return out
+    replaced = set(_leaf_paths(values))
+    sources = {k: v for k, v in base_sources.items() if k not in replaced}
+    sources.update(top_sources)
+    if sources or "sources" in base or "sources" in top:
+        out["sources"] = _deep_merge(sources, {})
+    return out
+
+
+def _resolve_base(
+    data: dict[str, Any], label: str, folder: Path | None, chain: tuple[str, ...]
+) -> dict[str, Any]:
+    """``data`` over its ``base`` (recursively): the mapping the file stands for."""
+    if "base" not in data:
+        return data
+    value = data["base"]
+    top = {k: v for k, v in data.items() if k != "base"}
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(
+            f"base = {_shown(value)} in {label}: must be a preset name "
+            f"({', '.join(preset_names())}) or the path of a TOML file"
+        )
+    if value in preset_names():
+        ident = f"preset {value}"
+        target: str | Path = value
+    else:
+        path = Path(value).expanduser()
+        if not path.is_absolute() and folder is not None:
+            path = folder / path
+        if not path.is_file():
+            raise ConfigError(
+                f"base = {value!r} in {label}: neither a preset ({', '.join(preset_names())}) "
+                f"nor a file (looked for {path})"
+            )
+        ident = str(path.resolve())
+        target = path
+    if ident in chain:
+        loop = " -> ".join([*chain[chain.index(ident) :], ident])
+        raise ConfigError(f"base = {value!r} in {label}: the bases form a cycle ({loop})")
+    raw, base_label, base_folder = _read_one(target)
+    resolved = _resolve_base(raw, base_label, base_folder, (*chain, ident))
+    return merge_mappings(resolved, top)
+
+
+def _identity(path_or_preset: str | Path) -> str:
+    name = str(path_or_preset)
+    return f"preset {name}" if name in preset_names() else str(Path(name).resolve())
+
+
+def read_source(path_or_preset: str | Path) -> tuple[dict[str, Any], str]:
+    """Raw TOML mapping of a preset or file, and a label saying where it came from.
+
+    A top-level ``base = "<preset name or TOML path>"`` builds the file on another config:
+    the base's mapping (its own ``base`` resolved first) with this file's values deep-merged
+    over it (:func:`merge_mappings`); a relative path is taken from the file's folder. The
+    mapping returned is the resolved one, without ``base``.
+    """
+    data, label, folder = _read_one(path_or_preset)
+    return _resolve_base(data, label, folder, (_identity(path_or_preset),)), label
 
 
 def _parse_value(text: str) -> Any:

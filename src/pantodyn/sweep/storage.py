@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import socket
+import sys
 from collections.abc import Iterable, Mapping
 from datetime import datetime, timezone
 from pathlib import Path
@@ -19,9 +20,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._files import write_atomic
-from ..config import ModelConfig
+from ..config import ModelConfig, load_config, to_toml
 from ..standards import STATISTIC_LABELS
 from ..version import __version__
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
 if TYPE_CHECKING:  # pandas is imported where it is used
     import pandas
@@ -149,11 +155,23 @@ def worker_config(
 ) -> str | ModelConfig:
     """The base as the workers load it: a file is read from its copy in ``out_dir``
     (``base.toml``, rewritten if it differs), which they must see anyway to write their
-    results."""
+    results. A file built on another (a top-level ``base``) is copied resolved, as the full
+    config it stands for, so the copy does not depend on the files it names."""
     if base_file is None:
         return config
     dest = out_dir / BASE_FILE
     text = base_file.read_bytes()
+    if _names_a_base(text):
+        text = to_toml(load_config(base_file)).encode("utf-8")
     if not dest.is_file() or dest.read_bytes() != text:
         write_atomic(dest, lambda tmp: Path(tmp).write_bytes(text))
     return str(dest)
+
+
+def _names_a_base(text: bytes) -> bool:
+    """Whether a config file's TOML has a top-level ``base`` (False if it is not TOML: the
+    loader reports that)."""
+    try:
+        return "base" in tomllib.loads(text.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
