@@ -13,6 +13,7 @@ from ...linalg.banded import common_band
 from ..base import SimulationError, State
 from ..newmark import NewmarkSolver
 from .band import banded_cholesky
+from .fpenv import flushed_subnormals
 from .layout import (
     _DRIFT,
     _ERR,
@@ -236,8 +237,8 @@ class FastNewmarkSolver(NewmarkSolver):
         # one BLAS thread: the loop's BLAS calls are small (dense dropper rows, the Woodbury
         # pieces), and a second OpenBLAS thread spins between them, competing for the cores:
         # the preset's main job took 55.9 s of dynamics with two threads against 32.0 s with
-        # one, the same statistics (docs/performance.md)
-        with threadpool_limits(limits=1, user_api="blas"):
+        # one, the same statistics (docs/performance.md); subnormals flushed to zero (fpenv)
+        with threadpool_limits(limits=1, user_api="blas"), flushed_subnormals():
             while k <= n_steps:
                 k1 = min(k + self.chunk, n_steps + 1)
                 st, last = run_chunk(
