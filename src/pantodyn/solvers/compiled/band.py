@@ -129,28 +129,43 @@ def _csr_mv(indptr, indices, data, x):
     return out
 
 
+#: entries of a block of :func:`_band_mv`: its vectors' pieces (4 kB each) stay in L1 while
+#: every diagonal passes over them
+_BLOCK = 512
+
+
 @entry
 def _band_mv(ab, x):
     """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),
     diagonal by diagonal: 2u + 1 vectorised passes, each a fixed-length loop (the zeros
-    inside the FE band cost less than a CSR loop's branches). For u = 0 (a diagonal modal
-    matrix) it is the elementwise product, to the last bit."""
+    inside the FE band cost less than a CSR loop's branches), over blocks of ``_BLOCK``
+    entries of y, so that x's and y's pieces stay in L1 across the passes (unblocked, in the
+    loop, each pass read them again from beyond L2: the step's working set is larger). Every
+    entry of y sums the same terms in the same order either way: the diagonal, then for each
+    d the d-th super- and subdiagonal's terms. For u = 0 (a diagonal modal matrix) it is the
+    elementwise product, to the last bit."""
     u = ab.shape[0] - 1
     n = ab.shape[1]
     d0 = ab[u]
     y = np.empty(n)
-    for j in range(n):
-        y[j] = d0[j] * x[j]
-    for d in range(1, u + 1):
-        # the d-th super- and subdiagonal: a[j] = A[j, j + d] = A[j + d, j]; on views, the
-        # loops vectorise (no index arithmetic inside)
-        a = ab[u - d][d:]
-        m = n - d
-        x_lo, x_hi, y_lo, y_hi = x[:m], x[d:], y[:m], y[d:]
-        for j in range(m):
-            y_hi[j] += a[j] * x_lo[j]
-        for j in range(m):
-            y_lo[j] += a[j] * x_hi[j]
+    for b0 in range(0, n, _BLOCK):
+        b1 = min(b0 + _BLOCK, n)
+        for j in range(b0, b1):
+            y[j] = d0[j] * x[j]
+        for d in range(1, u + 1):
+            # the d-th super- and subdiagonal, a[j] = ab[u - d, j] = A[j - d, j]: y[i] +=
+            # A[i, i - d] x[i - d] = a[i] x[i - d], then y[i] += A[i, i + d] x[i + d] =
+            # a[i + d] x[i + d]; on views, the loops vectorise (no index arithmetic inside)
+            a = ab[u - d]
+            lo = max(b0, d)
+            a_hi, x_hi, y_hi = a[lo:b1], x[lo - d : b1 - d], y[lo:b1]
+            for j in range(b1 - lo):
+                y_hi[j] += a_hi[j] * x_hi[j]
+            hi = min(b1, n - d)
+            if hi > b0:
+                a_lo, x_lo, y_lo = a[b0 + d : hi + d], x[b0 + d : hi + d], y[b0:hi]
+                for j in range(hi - b0):
+                    y_lo[j] += a_lo[j] * x_lo[j]
     return y
 
 
