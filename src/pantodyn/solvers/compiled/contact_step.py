@@ -48,25 +48,27 @@ from .layout import (
     _UNSETTLED,
     _V,
     _WGT,
+    _WIRE_ROWS,
     _X0,
     BLOWUP_SOLVE,
 )
-from .wire import _local_solve, _wire_at
+from .wire import _local_solve, _reader_dot, _wire_at
 
 
 @inlined
-def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd):
+def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd, rows, sparse):
     """Position and velocity back on the constraint along M^-1 Gc, in place (``Minv_n`` the
-    structure's M^-1 n); returns the drift removed [m] (NewmarkSolver._project)."""
+    structure's M^-1 n; ``rows``, ``sparse``: where n and n1 are nonzero, :func:`_reader_dot`);
+    returns the drift removed [m] (NewmarkSolver._project)."""
     head = share / m0
     m = s.shape[0]
-    den = _dot(n, Minv_n) + head
-    g = y[0] - zs - _dot(n, s)
+    den = _reader_dot(n, Minv_n, rows, sparse) + head
+    g = y[0] - zs - _reader_dot(n, s, rows, sparse)
     c = g / den
     for i in range(m):
         s[i] += Minv_n[i] * c
     y[0] -= g * head / den
-    gd = yd[0] - (v * zs1 + v * _dot(n1, s) + _dot(n, sd))
+    gd = yd[0] - (v * zs1 + v * _reader_dot(n1, s, rows, sparse) + _reader_dot(n, sd, rows, sparse))
     c = gd / den
     for i in range(m):
         sd[i] += Minv_n[i] * c
@@ -103,9 +105,11 @@ def _acc_contact(st, element, M, W, par):
     x0_s = banded_solve(fac_M, rhs_s)
     x1_s = _local_solve(fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS])
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
-    rest = v * v * zs2 + 2.0 * v * _dot(n1, sd) + v * v * _dot(n2, s)
-    ka_x0 = x0_p[0] - _dot(n, x0_s)
-    ka_x1 = x1_p[0] - _dot(n, x1_s)
+    rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
+    rest = v * v * zs2 + 2.0 * v * _reader_dot(n1, sd, rows, sparse)
+    rest += v * v * _reader_dot(n2, s, rows, sparse)
+    ka_x0 = x0_p[0] - _reader_dot(n, x0_s, rows, sparse)
+    ka_x1 = x1_p[0] - _reader_dot(n, x1_s, rows, sparse)
     lam = (rest - ka_x0) / ka_x1
     sdd_new = np.empty(m)
     for i in range(m):
@@ -135,6 +139,9 @@ def _step_contact(st, h, element, M, W, par, ipar):
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
+    # where the wire's readers are nonzero (the FE element's free DOFs; the start's and the
+    # end's are on this piece's element: the same)
+    rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
     if hht:
         # the wire at the start (before the end's reading: FE's _local_solve reads the
         # last reading's free DOFs)
@@ -197,15 +204,18 @@ def _step_contact(st, h, element, M, W, par, ipar):
     if hht:
         rhs_p = pf + kap * (pm * hM_p) + _small_mv(pc, hC_p) + wgt * r_p
         c_p0 = a0 * kap
-        g_n = m2v * _dot(n10, sd) + mvv * _dot(n20, s) + mvv * zs2_0
-        d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _dot(na, hM_s)) + _dot(vn1, hC_s)
+        g_n = m2v * _reader_dot(n10, sd, rows, sparse) + mvv * _reader_dot(n20, s, rows, sparse)
+        g_n += mvv * zs2_0
+        d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _reader_dot(na, hM_s, rows, sparse))
+        d1 += _reader_dot(vn1, hC_s, rows, sparse)
     else:
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
         c_p0 = a0
-        d1 = v * v * zs2 + (hM_p[0] - _dot(n, hM_s)) + _dot(vn1, hC_s)
+        d1 = v * v * zs2 + (hM_p[0] - _reader_dot(n, hM_s, rows, sparse))
+        d1 += _reader_dot(vn1, hC_s, rows, sparse)
     x1_p = _small_mv(inv_p, gp)
     x0_p = _small_mv(inv_p, rhs_p)
-    cx1 = _dot(c_s, x1_s) + c_p0 * x1_p[0]
+    cx1 = _reader_dot(c_s, x1_s, rows, sparse) + c_p0 * x1_p[0]
     settled = False
     lam = 0.0
     Q_s = x1_s
@@ -214,7 +224,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         rhs = rhs_s.copy()
         _slack_preload(rhs, slack, kslack, e0, B)
         x0_s = banded_solve(fac, rhs)
-        cx0 = _dot(c_s, x0_s) + c_p0 * x0_p[0]
+        cx0 = _reader_dot(c_s, x0_s, rows, sparse) + c_p0 * x0_p[0]
         Q_s = np.empty(m)
         if _any(slack):
             # Woodbury: x_j -> x_j - Z u_j, u_j = S^-1 W^T x_j
@@ -251,6 +261,8 @@ def _step_contact(st, h, element, M, W, par, ipar):
     Minv_n = _local_solve(
         fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
     )
-    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p)
+    drift = _project(
+        n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
+    )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

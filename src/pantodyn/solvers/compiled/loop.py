@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _count, _dot, _is_finite, _rows_times, _search_left, _search_right
+from .band import _copy, _count, _is_finite, _rows_times, _search_left, _search_right
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
 from .jit import entry, inlined, kernel
@@ -35,12 +35,13 @@ from .layout import (
     _TEND,
     _UNITS_MASS,
     _V,
+    _WIRE_ROWS,
     _X0,
     BLOWUP_STATE,
     OK,
     RUNAWAY,
 )
-from .wire import _local_solve, _wire_at
+from .wire import _local_solve, _reader_dot, _wire_at
 
 
 @inlined
@@ -55,11 +56,12 @@ def _impact(st, element, M, W, par):
     v, share = par[_V], par[_SHARE]
     _wire_at(par[_X0] + v * t, element, M, W)
     n, n1 = w[0], w[1]
-    zd = v * wval[1] + v * _dot(n1, s) + _dot(n, sd)
+    rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
+    zd = v * wval[1] + v * _reader_dot(n1, s, rows, sparse) + _reader_dot(n, sd, rows, sparse)
     Minv_n = _local_solve(
         M[_FAC_M], n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
     )
-    P = max(yd[0] - zd, 0.0) / (share / pm[0] + _dot(n, Minv_n))
+    P = max(yd[0] - zd, 0.0) / (share / pm[0] + _reader_dot(n, Minv_n, rows, sparse))
     fst[_IMPULSE] += P
     sd_new = sd + Minv_n * P
     yd_new = yd.copy()
@@ -73,7 +75,7 @@ def _impact(st, element, M, W, par):
 def _gap(st, element, M, W, par):
     """Head height minus wire height under it [m] (Solver.gap)."""
     _wire_at(par[_X0] + par[_V] * st[0], element, M, W)
-    return st[6][0] - (W[3][0] + _dot(W[4][0], st[3]))
+    return st[6][0] - (W[3][0] + _reader_dot(W[4][0], st[3], W[12], M[_WIRE_ROWS].shape[0] == 0))
 
 
 @inlined

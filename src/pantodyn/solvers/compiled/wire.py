@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _search_right, banded_solve
+from .band import _copy, _dot, _search_right, banded_solve
 from .jit import inlined, kernel
 from .layout import _NODE_X, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
 
@@ -33,6 +33,31 @@ def _shape_functions(xi, h):
     return S
 
 
+@inlined
+def _reader_dot(a, x, rows, sparse):
+    """a . x for a vector ``a`` (m,) nonzero only where the contact wire's readers are (n, n1,
+    n2 of :func:`_wire_at` and their combinations, read on one element): on the FE structure
+    (``sparse``) the element's free DOFs ``rows`` (W[12], -1: none), four terms summed in
+    their order instead of a pass over m mostly zero products; on the modal one :func:`_dot`."""
+    if not sparse:
+        return _dot(a, x)
+    acc = 0.0
+    for j in range(4):
+        r = rows[j]
+        if r >= 0:
+            acc += a[r] * x[r]
+    return acc
+
+
+@inlined
+def _taken(used, k, slot):
+    """Whether ``slot`` is among the first k of ``used``."""
+    for q in range(k):
+        if used[q] == slot:
+            return True
+    return False
+
+
 @kernel
 def _local_solve(fac, wk, rows, ukey, ucol, unext):
     """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
@@ -49,7 +74,11 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext):
         return banded_solve(fac, wk)
     m = wk.shape[0]
     slots = ukey.shape[0]
-    out = np.zeros(m)
+    # the columns of the element's DOFs, in their order (a missing one made in the slot
+    # replaced next, never one this call has found)
+    used = np.empty(4, dtype=np.int64)
+    coef = np.empty(4)
+    k = 0
     for j in range(4):
         r = rows[j]
         if r < 0:
@@ -61,13 +90,34 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext):
                 break
         if slot < 0:
             slot = unext[0]
+            while _taken(used, k, slot):
+                slot = (slot + 1) % slots
             unext[0] = (slot + 1) % slots
             e = np.zeros(m)
             e[r] = 1.0
             _copy(ucol[slot], banded_solve(fac, e))
             ukey[slot] = r
-        c = wk[r]
-        col = ucol[slot]
+        used[k] = slot
+        coef[k] = wk[r]
+        k += 1
+    # sum_j n_j A^-1 e_j in one pass, each entry's terms added in the DOFs' order from 0 (as
+    # four passes of out += n_j col_j would)
+    out = np.empty(m)
+    if k == 4:
+        c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
+        u0, u1, u2, u3 = ucol[used[0]], ucol[used[1]], ucol[used[2]], ucol[used[3]]
+        for i in range(m):
+            acc = 0.0
+            acc += c0 * u0[i]
+            acc += c1 * u1[i]
+            acc += c2 * u2[i]
+            acc += c3 * u3[i]
+            out[i] = acc
+        return out
+    for i in range(m):
+        out[i] = 0.0
+    for q in range(k):
+        c, col = coef[q], ucol[used[q]]
         for i in range(m):
             out[i] += c * col[i]
     return out
