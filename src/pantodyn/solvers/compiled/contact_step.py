@@ -142,11 +142,19 @@ def _step_contact(st, h, element, M, W, par, ipar):
     # where the wire's readers are nonzero (the FE element's free DOFs; the start's and the
     # end's are on this piece's element: the same)
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
+    # the vectors the readers make (n0.., na, vn1, c_s) are set where the readers are nonzero
+    # only, the support: rows[q] for q < 4 (FE), every q < m (modal); nothing reads them
+    # elsewhere (dot products by _reader_dot)
+    n_sup = 4 if sparse else m
     if hht:
         # the wire at the start (before the end's reading: FE's _local_solve reads the
         # last reading's free DOFs)
         _wire_at(par[_X0] + v * t, element, M, W)
-        n0, n10, n20 = w[0].copy(), w[1].copy(), w[2].copy()
+        n0, n10, n20 = np.empty(m), np.empty(m), np.empty(m)
+        for q in range(n_sup):
+            i = rows[q] if sparse else q
+            if i >= 0:
+                n0[i], n10[i], n20[i] = w[0, i], w[1, i], w[2, i]
         zs2_0 = wval[2]
     else:
         n0 = n10 = n20 = w[0]
@@ -162,36 +170,35 @@ def _step_contact(st, h, element, M, W, par, ipar):
     hM_s, hC_s = np.empty(m), np.empty(m)
     c_s, vn1 = np.empty(m), np.empty(m)
     m2v, mvv = -2.0 * v, -v * v
-    if hht:
-        # (ka_{n+1} - w ka_n).Q'': ka's wire part -n weighted; kv, kp at t_{n+1} (the
-        # start's are known: g_n below)
-        na = np.empty(m)
-        for i in range(m):
+    # (ka_{n+1} - w ka_n).Q'' with HHT: ka's wire part -n weighted; kv, kp at t_{n+1} (the
+    # start's are known: g_n below)
+    na = np.empty(m) if hht else n
+    for q in range(n_sup):
+        i = rows[q] if sparse else q
+        if i < 0:
+            continue
+        if hht:
             na[i] = n[i] - wgt * n0[i]
+        vn1[i] = m2v * n1[i]
+        c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
+    rhs_s = np.empty(m)
+    if hht:
+        # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
+        # into the C product
+        vC = np.empty(m)
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-            vn1[i] = m2v * n1[i]
-            c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
-        # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
-        # into the C product
-        r_s, r_p = _hht_forces(st, n0, M, par)
-        vC = np.empty(m)
-        for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
+        r_s, r_p = _hht_forces(st, n0, rows, sparse, M, par)
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
-        rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
-        na = n
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-            vn1[i] = m2v * n1[i]
-            c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
-        rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
     if h == dt:
@@ -233,7 +240,12 @@ def _step_contact(st, h, element, M, W, par, ipar):
             )
             u0 = np.dot(S_inv, np.dot(Wt, x0_s))
             u1 = np.dot(S_inv, np.dot(Wt, x1_s))
-            cZ = np.dot(Z, c_s)
+            if sparse:
+                cZ = np.empty(Z.shape[0])
+                for j in range(Z.shape[0]):
+                    cZ[j] = _reader_dot(c_s, Z[j], rows, sparse)
+            else:
+                cZ = np.dot(Z, c_s)
             lam = (d1 - (cx0 - np.dot(cZ, u0))) / (cx1 - np.dot(cZ, u1))
             corr = np.dot(Z.T, u0 + lam * u1)
             for i in range(m):

@@ -34,6 +34,7 @@ from .layout import (
     _PM,
     _UNSETTLED,
     _WGT,
+    _WIRE_ROWS,
     BLOWUP_SOLVE,
 )
 
@@ -94,7 +95,7 @@ def _step_free(st, h, M, W, par, ipar):
     if hht:
         # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
-        r_s, r_p = _hht_forces(st, sd, M, par)
+        r_s, r_p = _hht_forces(st, sd, W[12], M[_WIRE_ROWS].shape[0] == 0, M, par)
         vC = np.empty(m)
         for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]

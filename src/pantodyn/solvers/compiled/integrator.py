@@ -67,11 +67,12 @@ def _regular_or(h, dt, M, a0, a1):
 
 
 @kernel
-def _hht_forces(st, n0, M, par):
+def _hht_forces(st, n0, rows, sparse, M, par):
     """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
     K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
     caller folds into its C product), r_p = C_p y' + K_p y - f_p + (1 - c) F e_0; n0 the
-    contact wire's reader at the state (read only when F != 0)."""
+    contact wire's reader at the state (read only when F != 0, and only where readers are
+    nonzero: ``rows``, ``sparse`` as :func:`~.wire._reader_dot`)."""
     _, force, _, s, _, _, y, yd, _, slack = st
     B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
     m = s.shape[0]
@@ -84,8 +85,10 @@ def _hht_forces(st, n0, M, par):
         for j in range(m):
             r_s[j] += c * Bi[j]
     if force != 0.0:
-        for j in range(m):
-            r_s[j] -= force * n0[j]
+        for q in range(4 if sparse else m):
+            j = rows[q] if sparse else q
+            if j >= 0:
+                r_s[j] -= force * n0[j]
     r_p = _small_mv(M[_PC], yd) + _small_mv(M[_PK], y) - M[_PF]
     r_p[0] += par[_SHARE] * force
     return r_s, r_p
