@@ -13,8 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _any, _band_mv, _dot, _equal, _is_finite, _small_mv, banded_solve
-from .droppers import _dropper_slack, _slack_preload, _slack_system
+from .band import _any, _band_mv, _equal, _is_finite, _small_mv, banded_solve
+from .droppers import (
+    _dropper_slack,
+    _row_dot,
+    _row_sub,
+    _slack_preload,
+    _slack_system,
+    _wt_times,
+)
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
 from .jit import inlined, kernel
 from .layout import (
@@ -93,14 +100,11 @@ def _acc_contact(st, element, M, W, par):
     rhs_s = np.empty(m)
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
-    _slack_preload(rhs_s, slack, kslack, e0, B)
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
+    _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     for i in range(slack.shape[0]):
-        if not slack[i]:
-            continue
-        c = kslack[i] * _dot(B[i], s)
-        Bi = B[i]
-        for j in range(m):
-            rhs_s[j] -= c * Bi[j]
+        if slack[i]:
+            _row_sub(rhs_s, kslack[i] * _row_dot(i, s, 1.0, B, Bp, Bj, Bv), i, B, Bp, Bj, Bv)
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
     x0_s = banded_solve(fac_M, rhs_s)
     x1_s = _local_solve(fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS])
@@ -229,7 +233,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
     for _ in range(ipar[_MAXITER]):
         cnt[_ITER] += 1
         rhs = rhs_s.copy()
-        _slack_preload(rhs, slack, kslack, e0, B)
+        _slack_preload(rhs, slack, kslack, e0, B, Bp, Bj, Bv)
         x0_s = banded_solve(fac, rhs)
         cx0 = _reader_dot(c_s, x0_s, rows, sparse) + c_p0 * x0_p[0]
         Q_s = np.empty(m)
@@ -238,8 +242,8 @@ def _step_contact(st, h, element, M, W, par, ipar):
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
-            u0 = np.dot(S_inv, np.dot(Wt, x0_s))
-            u1 = np.dot(S_inv, np.dot(Wt, x1_s))
+            u0 = np.dot(S_inv, _wt_times(slack, kslack, Wt, x0_s, B, Bp, Bj, Bv))
+            u1 = np.dot(S_inv, _wt_times(slack, kslack, Wt, x1_s, B, Bp, Bj, Bv))
             if sparse:
                 cZ = np.empty(Z.shape[0])
                 for j in range(Z.shape[0]):

@@ -1,13 +1,55 @@
 """Slack droppers in the compiled step: which are slack (static elongation + B s < 0), the
 preload change of the slack ones on the right-hand side, and the Woodbury pieces of their
-rank-one stiffness change k_i B_i^T B_i (k_i = k_t (rho - 1)), the regular step's set cached."""
+rank-one stiffness change k_i B_i^T B_i (k_i = k_t (rho - 1)), the regular step's set cached.
+
+A dropper's row B_i (m,) is dense on the modal structure; on the FE one it has two nonzeros
+(its ends' vertical DOFs), and its products and updates go through its CSR row (``Bp, Bj,
+Bv``; :func:`_row_dot`, :func:`_row_sub`) instead of passes over m entries."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _count, _equal, _rows_times, banded_solve
+from .band import _copy, _count, _dot, _equal, _rows_times, banded_solve
 from .jit import inlined, kernel
+
+
+@inlined
+def _row_dot(i, x, scale, B, Bp, Bj, Bv):
+    """(scale B_i) . x: modal (``Bp`` empty), dense; FE, over B_i's CSR row."""
+    if Bp.shape[0] == 0:
+        return _dot(B[i], x) if scale == 1.0 else _dot(scale * B[i], x)
+    acc = 0.0
+    for q in range(Bp[i], Bp[i + 1]):
+        acc += (scale * Bv[q]) * x[Bj[q]]
+    return acc
+
+
+@inlined
+def _row_sub(y, c, i, B, Bp, Bj, Bv):
+    """y -= c B_i in place (FE: at B_i's nonzeros only; elsewhere the pass would subtract 0)."""
+    if Bp.shape[0] == 0:
+        Bi = B[i]
+        for j in range(y.shape[0]):
+            y[j] -= c * Bi[j]
+        return
+    for q in range(Bp[i], Bp[i + 1]):
+        y[Bj[q]] -= c * Bv[q]
+
+
+@inlined
+def _wt_times(slack, kslack, Wt, x, B, Bp, Bj, Bv):
+    """Wt x (k,) for the Woodbury pieces' Wt (k, m) = k_i B_i of the slack droppers, in their
+    order: modal, one BLAS product; FE, the CSR rows."""
+    if Bp.shape[0] == 0:
+        return np.dot(Wt, x)
+    out = np.empty(Wt.shape[0])
+    j = 0
+    for i in range(slack.shape[0]):
+        if slack[i]:
+            out[j] = _row_dot(i, x, kslack[i], B, Bp, Bj, Bv)
+            j += 1
+    return out
 
 
 @kernel
@@ -55,12 +97,8 @@ def _dropper_slack(s, e0, B, Bp, Bj, Bv):
 
 
 @inlined
-def _slack_preload(rhs, slack, kslack, e0, B):
+def _slack_preload(rhs, slack, kslack, e0, B, Bp, Bj, Bv):
     """rhs less the slack droppers' preload change sum_i k_i e_i B_i, in place."""
     for i in range(slack.shape[0]):
-        if not slack[i]:
-            continue
-        c = kslack[i] * e0[i]
-        Bi = B[i]
-        for j in range(rhs.shape[0]):
-            rhs[j] -= c * Bi[j]
+        if slack[i]:
+            _row_sub(rhs, kslack[i] * e0[i], i, B, Bp, Bj, Bv)

@@ -5,8 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _any, _band_mv, _dot, _equal, _is_finite, _small_mv, banded_solve
-from .droppers import _dropper_slack, _slack_preload, _slack_system
+from .band import _any, _band_mv, _equal, _is_finite, _small_mv, banded_solve
+from .droppers import (
+    _dropper_slack,
+    _row_dot,
+    _row_sub,
+    _slack_preload,
+    _slack_system,
+    _wt_times,
+)
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
 from .jit import inlined, kernel
 from .layout import (
@@ -49,18 +56,16 @@ def _acc_free(st, M):
     e0, kslack = M[_E0], M[_KSLACK]
     m = s.shape[0]
     rhs_s = np.zeros(m)
-    _slack_preload(rhs_s, slack, kslack, e0, B)
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
+    _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     for i in range(m):
         rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
     for i in range(slack.shape[0]):
-        if not slack[i]:
-            continue
-        c = _dot(kslack[i] * B[i], s)
-        if c != 0.0:
-            Bi = B[i]
-            for j in range(m):
-                rhs_s[j] -= c * Bi[j]
+        if slack[i]:
+            c = _row_dot(i, s, kslack[i], B, Bp, Bj, Bv)
+            if c != 0.0:
+                _row_sub(rhs_s, c, i, B, Bp, Bj, Bv)
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
     sdd_new = banded_solve(fac_M, rhs_s)
     return (t, 0.0, False, s, sd, sdd_new, y, yd, _small_mv(invMp, rhs_p), slack)
@@ -117,7 +122,7 @@ def _step_free(st, h, M, W, par, ipar):
     for _ in range(ipar[_MAXITER]):
         cnt[_ITER] += 1
         R = np.zeros(m)
-        _slack_preload(R, slack, kslack, e0, B)
+        _slack_preload(R, slack, kslack, e0, B, Bp, Bj, Bv)
         for i in range(m):
             R[i] += base[i]
         Q_s = banded_solve(fac, R)
@@ -125,7 +130,7 @@ def _step_free(st, h, M, W, par, ipar):
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
-            corr = np.dot(Z.T, np.linalg.solve(S, np.dot(Wt, Q_s)))
+            corr = np.dot(Z.T, np.linalg.solve(S, _wt_times(slack, kslack, Wt, Q_s, B, Bp, Bj, Bv)))
             for i in range(m):
                 Q_s[i] -= corr[i]
         new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv)

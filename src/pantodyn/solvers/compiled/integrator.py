@@ -6,13 +6,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _dot, _small_mv, banded_cholesky
+from .band import _band_mv, _small_mv, banded_cholesky
+from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (
     _ABC,
     _ABK,
     _ABM,
     _B,
+    _BJ,
+    _BP,
+    _BV,
     _E0,
     _FAC_REG,
     _INVP_REG,
@@ -77,13 +81,11 @@ def _hht_forces(st, n0, rows, sparse, M, par):
     B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
     m = s.shape[0]
     r_s = _band_mv(M[_ABK], s)
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     for i in range(slack.shape[0]):
-        if not slack[i]:
-            continue
-        c = kslack[i] * (_dot(B[i], s) + e0[i])
-        Bi = B[i]
-        for j in range(m):
-            r_s[j] += c * Bi[j]
+        if slack[i]:
+            c = kslack[i] * (_row_dot(i, s, 1.0, B, Bp, Bj, Bv) + e0[i])
+            _row_sub(r_s, -c, i, B, Bp, Bj, Bv)  # r_s += c B_i
     if force != 0.0:
         for q in range(4 if sparse else m):
             j = rows[q] if sparse else q
