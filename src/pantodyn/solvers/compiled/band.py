@@ -196,18 +196,36 @@ def banded_cholesky(ab):
         elementwise product the modal path always did. A non-positive pivot gives NaN (the
         solution is then non-finite, which the loop reports).
     """
-    u = ab.shape[0] - 1
-    n = ab.shape[1]
+    return _cholesky(ab, ab, ab, 0.0, 0.0, False)
+
+
+@kernel
+def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
+    """:func:`banded_cholesky` of abK + a0 abM + a1 abC (a step's matrix K + a0 M + a1 C, each
+    (u + 1, n) in upper band form), its entries summed where the factorisation reads them,
+    as numpy's ``abK + a0 * abM + a1 * abC`` would: the factor to the last bit, without the
+    sum's array (a pass writing and one reading as much as a band)."""
+    return _cholesky(abK, abM, abC, a0, a1, True)
+
+
+@inlined
+def _cholesky(abK, abM, abC, a0, a1, summed):
+    """The factorisation of :func:`banded_cholesky`, of abK (``summed`` False) or of abK +
+    a0 abM + a1 abC."""
+    u = abK.shape[0] - 1
+    n = abK.shape[1]
     fac = np.zeros((n, u + 2))
     if u == 0:
         for j in range(n):
-            fac[j, 0] = np.sqrt(ab[0, j]) if ab[0, j] > 0.0 else np.nan
-            fac[j, 1] = 1.0 / ab[0, j]
+            a = abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j] if summed else abK[0, j]
+            fac[j, 0] = np.sqrt(a) if a > 0.0 else np.nan
+            fac[j, 1] = 1.0 / a
         return fac
     for j in range(n):
         k0 = max(0, j - u)
         for i in range(k0, j + 1):
-            acc = ab[u + i - j, j]
+            r = u + i - j
+            acc = abK[r, j] + a0 * abM[r, j] + a1 * abC[r, j] if summed else abK[r, j]
             for k in range(max(k0, i - u), i):
                 acc -= fac[i, u + k - i] * fac[j, u + k - j]
             if i < j:

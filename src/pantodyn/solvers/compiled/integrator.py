@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _small_mv, banded_cholesky
+from .band import _band_mv, _small_mv, banded_cholesky_of_sum
 from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (
@@ -54,20 +54,17 @@ def _regular_or(h, dt, M, a0, a1):
     regular step, made afresh for the pieces (NewmarkSolver._base)."""
     if h == dt:
         return M[_FAC_REG], M[_INVP_REG]
-    # K + a0 M + a1 C and pk + a0 diag(pm) + a1 pc, elementwise as numpy would (loops: a
-    # 2-D array expression compiles to several times the code)
-    abK, abM, abC = M[_ABK], M[_ABM], M[_ABC]
-    ab = np.empty(abK.shape)
-    for i in range(abK.shape[0]):
-        for j in range(abK.shape[1]):
-            ab[i, j] = abK[i, j] + a0 * abM[i, j] + a1 * abC[i, j]
+    # K + a0 M + a1 C (summed inside the factorisation) and pk + a0 diag(pm) + a1 pc,
+    # elementwise as numpy would (loops: a 2-D array expression compiles to several times
+    # the code)
     pm, pc, pk = M[_PM], M[_PC], M[_PK]
     n_p = pm.shape[0]
     A_p = np.empty((n_p, n_p))
     for i in range(n_p):
         for j in range(n_p):
             A_p[i, j] = pk[i, j] + a0 * (pm[i] if i == j else 0.0) + a1 * pc[i, j]
-    return banded_cholesky(ab), np.ascontiguousarray(np.linalg.inv(A_p))
+    fac = banded_cholesky_of_sum(M[_ABK], M[_ABM], M[_ABC], a0, a1)
+    return fac, np.ascontiguousarray(np.linalg.inv(A_p))
 
 
 @kernel
