@@ -129,6 +129,9 @@ def _csr_mv(indptr, indices, data, x):
     return out
 
 
+#: the widest band whose forward substitution keeps its rows in registers (:func:`banded_solve`)
+_WINDOW = 8
+
 #: entries of a block of :func:`_band_mv`: its vectors' pieces (4 kB each) stay in L1 while
 #: every diagonal passes over them
 _BLOCK = 512
@@ -241,7 +244,16 @@ def _cholesky(abK, abM, abC, a0, a1, summed):
 def banded_solve(fac, b):
     """A^-1 b with A's factor from :func:`banded_cholesky` (LAPACK's pbtrs): U^T z = b
     forward, U x = z backward, both reading U by columns; past the first u rows every row
-    has u band entries (fixed-length inner loops on contiguous slices: twice as fast)."""
+    has u band entries.
+
+    The forward sweep is a chain: row j needs the u rows before it. Their values are kept in
+    registers (a window of up to :data:`_WINDOW`, the last u of them used) rather than read
+    back from x just after being stored there, which made the sweep's cost depend on where
+    the vectors happened to lie (a load of x aliasing a recent store: 120 to 430 us for the
+    same 11 120-DOF solve; 85-90 us with the window). The terms are the same, subtracted in
+    the same order (the oldest row first): the solution to the last bit. A band wider than
+    the window takes the plain loop.
+    """
     u = fac.shape[1] - 2
     n = fac.shape[0]
     x = np.empty(n)
@@ -255,20 +267,47 @@ def banded_solve(fac, b):
         for k in range(j):
             acc -= fac[j, u + k - j] * x[k]
         x[j] = acc * fac[j, u + 1]
-    for j in range(top, n):
-        f = fac[j]
-        xs = x[j - u : j]
-        acc = b[j]
-        for k in range(u):
-            acc -= f[k] * xs[k]
-        x[j] = acc * f[u + 1]
+    if u <= _WINDOW:
+        # w7 = x[j - 1], w6 = x[j - 2], ...; those beyond u unused
+        w0 = w1 = w2 = w3 = w4 = w5 = w6 = w7 = 0.0
+        for q in range(top):
+            w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, x[q]
+        for j in range(top, n):
+            f = fac[j]
+            acc = b[j]
+            if u >= 8:
+                acc -= f[u - 8] * w0
+            if u >= 7:
+                acc -= f[u - 7] * w1
+            if u >= 6:
+                acc -= f[u - 6] * w2
+            if u >= 5:
+                acc -= f[u - 5] * w3
+            if u >= 4:
+                acc -= f[u - 4] * w4
+            if u >= 3:
+                acc -= f[u - 3] * w5
+            if u >= 2:
+                acc -= f[u - 2] * w6
+            acc -= f[u - 1] * w7
+            xj = acc * f[u + 1]
+            x[j] = xj
+            w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, xj
+    else:
+        for j in range(top, n):
+            f = fac[j]
+            xs = x[j - u : j]
+            acc = b[j]
+            for k in range(u):
+                acc -= f[k] * xs[k]
+            x[j] = acc * f[u + 1]
     for j in range(n - 1, top - 1, -1):
         f = fac[j]
         xj = x[j] * f[u + 1]
         x[j] = xj
-        xs = x[j - u : j]
+        base = j - u
         for k in range(u):
-            xs[k] -= f[k] * xj
+            x[base + k] -= f[k] * xj
     for j in range(top - 1, -1, -1):
         xj = x[j] * fac[j, u + 1]
         x[j] = xj
