@@ -29,7 +29,7 @@ import pantodyn
 from pantodyn.linalg.banded import common_band
 from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
-from pantodyn.solvers.compiled import band
+from pantodyn.solvers.compiled import band, fpenv
 from pantodyn.solvers.registry import CompiledLoopUnavailable
 from tolerances import COMPILED_LOOP_RTOL, EPS
 
@@ -233,7 +233,11 @@ def _fe_band_matrices():
     return abK + abM / (beta * dt * dt) + gamma / (beta * dt) * abC, (st.K, st.M)
 
 
-@pytest.mark.parametrize(("n", "u"), [(40, 1), (57, 3), (200, 5), (64, 6), (5, 6)])
+# (u <= 8: the solve's forward sweep in registers, u = 9, 12: its plain loop; n > 512: the
+# band product's blocks, the last one short)
+@pytest.mark.parametrize(
+    ("n", "u"), [(40, 1), (57, 3), (200, 5), (64, 6), (5, 6), (90, 8), (70, 9), (1100, 12)]
+)
 def test_banded_cholesky_is_lapacks(n, u):
     ab = _random_band(n, u, seed=n + u)
     fac = band.banded_cholesky(ab)
@@ -245,6 +249,19 @@ def test_banded_cholesky_is_lapacks(n, u):
     b = rng.standard_normal(n)
     x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
     assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
+    A = _dense_of_band(ab)
+    assert np.max(np.abs(band._band_mv(ab, b) - A @ b)) <= 1e3 * EPS * np.max(np.abs(A @ b))
+
+
+def _dense_of_band(ab):
+    """The symmetric matrix of an upper band form (u + 1, n)."""
+    u, n = ab.shape[0] - 1, ab.shape[1]
+    A = np.zeros((n, n))
+    for d in range(min(u, n - 1) + 1):
+        A += np.diag(ab[u - d, d:], d)
+        if d:
+            A += np.diag(ab[u - d, d:], -d)
+    return A
 
 
 def test_banded_kernels_on_the_fe_step_matrix():
@@ -278,3 +295,14 @@ def test_a_diagonal_band_is_the_elementwise_solve():
     assert np.array_equal(band._band_mv(d[None, :], b), d * b)
     A = sp.diags(d).tocsr()
     assert np.array_equal(A @ b, band._band_mv(d[None, :], b))
+
+
+@pytest.mark.skipif(not fpenv.SUPPORTED, reason="subnormals are flushed on x86-64 only")
+def test_subnormals_are_flushed_inside_the_loop_only():
+    """The compiled loop runs with subnormal operands and results taken as 0 (their microcode
+    assists made its steps slow, docs/performance.md); numpy outside it keeps them."""
+    tiny = np.array([1e-300])
+    assert (tiny * 1e-10)[0] > 0.0
+    with fpenv.flushed_subnormals():
+        assert (tiny * 1e-10)[0] == 0.0
+    assert (tiny * 1e-10)[0] > 0.0
