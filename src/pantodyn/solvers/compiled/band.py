@@ -29,6 +29,16 @@ def _dot(a, b):
 
 
 @reduction_kernel(_REDUCE)
+def _scaled_dot(c, a, b):
+    """(c a) . b for 1-D arrays, vectorised as :func:`_dot` (without the array c a: an array
+    expression is much more code to compile than this loop)."""
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += (c * a[i]) * b[i]
+    return acc
+
+
+@reduction_kernel(_REDUCE)
 def _is_finite(a):
     """Whether the sum of a is finite (a non-finite entry makes it so: Solver._check)."""
     acc = 0.0
@@ -129,7 +139,7 @@ def _csr_mv(indptr, indices, data, x):
     return out
 
 
-#: the widest band whose forward substitution keeps its rows in registers (:func:`banded_solve`)
+#: the rows the forward substitution keeps in registers (:func:`banded_solve`)
 _WINDOW = 8
 
 #: entries of a block of :func:`_band_mv`: its vectors' pieces (4 kB each) stay in L1 while
@@ -247,12 +257,11 @@ def banded_solve(fac, b):
     has u band entries.
 
     The forward sweep is a chain: row j needs the u rows before it. Their values are kept in
-    registers (a window of up to :data:`_WINDOW`, the last u of them used) rather than read
-    back from x just after being stored there, which made the sweep's cost depend on where
-    the vectors happened to lie (a load of x aliasing a recent store: 120 to 430 us for the
-    same 11 120-DOF solve; 85-90 us with the window). The terms are the same, subtracted in
-    the same order (the oldest row first): the solution to the last bit. A band wider than
-    the window takes the plain loop.
+    registers (a window of the last :data:`_WINDOW`; a wider band reads its older rows from
+    x) rather than read back from x just after being stored there, which made the sweep's
+    cost depend on where the vectors happened to lie (a load of x aliasing a recent store:
+    120 to 430 us for the same 11 120-DOF solve; 85-90 us with the window). The terms are the
+    same, subtracted in the same order (the oldest row first): the solution to the last bit.
     """
     u = fac.shape[1] - 2
     n = fac.shape[0]
@@ -267,40 +276,34 @@ def banded_solve(fac, b):
         for k in range(j):
             acc -= fac[j, u + k - j] * x[k]
         x[j] = acc * fac[j, u + 1]
-    if u <= _WINDOW:
-        # w7 = x[j - 1], w6 = x[j - 2], ...; those beyond u unused
-        w0 = w1 = w2 = w3 = w4 = w5 = w6 = w7 = 0.0
-        for q in range(top):
-            w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, x[q]
-        for j in range(top, n):
-            f = fac[j]
-            acc = b[j]
-            if u >= 8:
-                acc -= f[u - 8] * w0
-            if u >= 7:
-                acc -= f[u - 7] * w1
-            if u >= 6:
-                acc -= f[u - 6] * w2
-            if u >= 5:
-                acc -= f[u - 5] * w3
-            if u >= 4:
-                acc -= f[u - 4] * w4
-            if u >= 3:
-                acc -= f[u - 3] * w5
-            if u >= 2:
-                acc -= f[u - 2] * w6
-            acc -= f[u - 1] * w7
-            xj = acc * f[u + 1]
-            x[j] = xj
-            w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, xj
-    else:
-        for j in range(top, n):
-            f = fac[j]
-            xs = x[j - u : j]
-            acc = b[j]
-            for k in range(u):
-                acc -= f[k] * xs[k]
-            x[j] = acc * f[u + 1]
+    # w7 = x[j - 1], w6 = x[j - 2], ..., w0 = x[j - 8]; those beyond u unused, the rows
+    # beyond the window (u > 8) read from x (they were stored long before)
+    w0 = w1 = w2 = w3 = w4 = w5 = w6 = w7 = 0.0
+    for q in range(top):
+        w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, x[q]
+    for j in range(top, n):
+        f = fac[j]
+        acc = b[j]
+        for k in range(u - _WINDOW):
+            acc -= f[k] * x[j - u + k]
+        if u >= 8:
+            acc -= f[u - 8] * w0
+        if u >= 7:
+            acc -= f[u - 7] * w1
+        if u >= 6:
+            acc -= f[u - 6] * w2
+        if u >= 5:
+            acc -= f[u - 5] * w3
+        if u >= 4:
+            acc -= f[u - 4] * w4
+        if u >= 3:
+            acc -= f[u - 3] * w5
+        if u >= 2:
+            acc -= f[u - 2] * w6
+        acc -= f[u - 1] * w7
+        xj = acc * f[u + 1]
+        x[j] = xj
+        w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, xj
     for j in range(n - 1, top - 1, -1):
         f = fac[j]
         xj = x[j] * f[u + 1]

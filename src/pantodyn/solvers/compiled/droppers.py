@@ -10,22 +10,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _count, _dot, _equal, _rows_times, banded_solve
+from .band import _copy, _count, _dot, _equal, _rows_times, _scaled_dot, banded_solve
 from .jit import inlined, kernel
 
 
-@inlined
+@kernel
 def _row_dot(i, x, scale, B, Bp, Bj, Bv):
     """(scale B_i) . x: modal (``Bp`` empty), dense; FE, over B_i's CSR row."""
     if Bp.shape[0] == 0:
-        return _dot(B[i], x) if scale == 1.0 else _dot(scale * B[i], x)
+        return _dot(B[i], x) if scale == 1.0 else _scaled_dot(scale, B[i], x)
     acc = 0.0
     for q in range(Bp[i], Bp[i + 1]):
         acc += (scale * Bv[q]) * x[Bj[q]]
     return acc
 
 
-@inlined
+@kernel
 def _row_sub(y, c, i, B, Bp, Bj, Bv):
     """y -= c B_i in place (FE: at B_i's nonzeros only; elsewhere the pass would subtract 0)."""
     if Bp.shape[0] == 0:
@@ -37,7 +37,7 @@ def _row_sub(y, c, i, B, Bp, Bj, Bv):
         y[Bj[q]] -= c * Bv[q]
 
 
-@inlined
+@kernel
 def _wt_times(slack, kslack, Wt, x, B, Bp, Bj, Bv):
     """Wt x (k,) for the Woodbury pieces' Wt (k, m) = k_i B_i of the slack droppers, in their
     order: modal, one BLAS product; FE, the CSR rows."""

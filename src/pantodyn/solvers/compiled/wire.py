@@ -33,7 +33,7 @@ def _shape_functions(xi, h):
     return S
 
 
-@inlined
+@kernel
 def _reader_dot(a, x, rows, sparse):
     """a . x for a vector ``a`` (m,) nonzero only where the contact wire's readers are (n, n1,
     n2 of :func:`_wire_at` and their combinations, read on one element): on the FE structure
