@@ -191,7 +191,6 @@ def _rows_times(dense, indptr, indices, data, x):
     return _csr_mv(indptr, indices, data, x)
 
 
-@entry
 def banded_cholesky(ab):
     """Cholesky factor of a symmetric positive definite matrix given in LAPACK's upper band
     form (LAPACK's pbtrf, unblocked: the band is a few DOFs wide).
@@ -209,28 +208,22 @@ def banded_cholesky(ab):
         elementwise product the modal path always did. A non-positive pivot gives NaN (the
         solution is then non-finite, which the loop reports).
     """
-    return _cholesky(ab, ab, ab, 0.0, 0.0, False)
+    # ab + 0 ab + 0 ab is ab, to the last bit, for a finite ab: one compiled factorisation
+    return banded_cholesky_of_sum(ab, ab, ab, 0.0, 0.0)
 
 
-@kernel
+@entry
 def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
     """:func:`banded_cholesky` of abK + a0 abM + a1 abC (a step's matrix K + a0 M + a1 C, each
     (u + 1, n) in upper band form), its entries summed where the factorisation reads them,
     as numpy's ``abK + a0 * abM + a1 * abC`` would: the factor to the last bit, without the
     sum's array (a pass writing and one reading as much as a band)."""
-    return _cholesky(abK, abM, abC, a0, a1, True)
-
-
-@inlined
-def _cholesky(abK, abM, abC, a0, a1, summed):
-    """The factorisation of :func:`banded_cholesky`, of abK (``summed`` False) or of abK +
-    a0 abM + a1 abC."""
     u = abK.shape[0] - 1
     n = abK.shape[1]
     fac = np.zeros((n, u + 2))
     if u == 0:
         for j in range(n):
-            a = abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j] if summed else abK[0, j]
+            a = abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j]
             fac[j, 0] = np.sqrt(a) if a > 0.0 else np.nan
             fac[j, 1] = 1.0 / a
         return fac
@@ -238,7 +231,7 @@ def _cholesky(abK, abM, abC, a0, a1, summed):
         k0 = max(0, j - u)
         for i in range(k0, j + 1):
             r = u + i - j
-            acc = abK[r, j] + a0 * abM[r, j] + a1 * abC[r, j] if summed else abK[r, j]
+            acc = abK[r, j] + a0 * abM[r, j] + a1 * abC[r, j]
             for k in range(max(k0, i - u), i):
                 acc -= fac[i, u + k - i] * fac[j, u + k - j]
             if i < j:

@@ -102,24 +102,20 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext):
         k += 1
     # sum_j n_j A^-1 e_j in one pass, each entry's terms added in the DOFs' order from 0 (as
     # four passes of out += n_j col_j would)
+    if k == 0:
+        return np.zeros(m)
     out = np.empty(m)
-    if k == 4:
-        c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
-        u0, u1, u2, u3 = ucol[used[0]], ucol[used[1]], ucol[used[2]], ucol[used[3]]
-        for i in range(m):
-            acc = 0.0
-            acc += c0 * u0[i]
-            acc += c1 * u1[i]
-            acc += c2 * u2[i]
-            acc += c3 * u3[i]
-            out[i] = acc
-        return out
+    for q in range(k, 4):  # (fewer DOFs: terms 0 x a column, which change no sum)
+        used[q], coef[q] = used[0], 0.0
+    c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
+    u0, u1, u2, u3 = ucol[used[0]], ucol[used[1]], ucol[used[2]], ucol[used[3]]
     for i in range(m):
-        out[i] = 0.0
-    for q in range(k):
-        c, col = coef[q], ucol[used[q]]
-        for i in range(m):
-            out[i] += c * col[i]
+        acc = 0.0
+        acc += c0 * u0[i]
+        acc += c1 * u1[i]
+        acc += c2 * u2[i]
+        acc += c3 * u3[i]
+        out[i] = acc
     return out
 
 
