@@ -233,8 +233,8 @@ def _fe_band_matrices():
     return abK + abM / (beta * dt * dt) + gamma / (beta * dt) * abC, (st.K, st.M)
 
 
-# (u <= 8: the solve's forward sweep in registers, u = 9, 12: its plain loop; n > 512: the
-# band product's blocks, the last one short)
+# (u <= 8: the solve's forward sweep from registers alone, u = 9, 12: its older rows from x
+# too; n > 512: the band product's blocks, the last one short)
 @pytest.mark.parametrize(
     ("n", "u"), [(40, 1), (57, 3), (200, 5), (64, 6), (5, 6), (90, 8), (70, 9), (1100, 12)]
 )

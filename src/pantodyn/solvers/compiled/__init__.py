@@ -33,6 +33,7 @@ only the structure's arrays differ. The modules, bottom up:
 - :mod:`.loop` — the time loop: steps cut at mesh nodes, contact loss and regain located in
   the step, the checks and the record, all in :func:`~.loop.run_chunk`, into which the two
   steps are inlined once each;
+- :mod:`.fpenv` — subnormal numbers flushed to zero while the loop runs (x86-64);
 - :mod:`.solver` — :class:`~.solver.FastNewmarkSolver`, which packs the arrays, calls the loop
   in chunks and raises the Python path's errors.
 
