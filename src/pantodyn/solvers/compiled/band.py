@@ -29,6 +29,16 @@ def _dot(a, b):
 
 
 @reduction_kernel(_REDUCE)
+def _scaled_dot(c, a, b):
+    """(c a) . b for 1-D arrays, vectorised as :func:`_dot` (without the array c a: an array
+    expression is much more code to compile than this loop)."""
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += (c * a[i]) * b[i]
+    return acc
+
+
+@reduction_kernel(_REDUCE)
 def _is_finite(a):
     """Whether the sum of a is finite (a non-finite entry makes it so: Solver._check)."""
     acc = 0.0
@@ -129,28 +139,46 @@ def _csr_mv(indptr, indices, data, x):
     return out
 
 
+#: the rows the forward substitution keeps in registers (:func:`banded_solve`)
+_WINDOW = 8
+
+#: entries of a block of :func:`_band_mv`: its vectors' pieces (4 kB each) stay in L1 while
+#: every diagonal passes over them
+_BLOCK = 512
+
+
 @entry
 def _band_mv(ab, x):
     """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),
     diagonal by diagonal: 2u + 1 vectorised passes, each a fixed-length loop (the zeros
-    inside the FE band cost less than a CSR loop's branches). For u = 0 (a diagonal modal
-    matrix) it is the elementwise product, to the last bit."""
+    inside the FE band cost less than a CSR loop's branches), over blocks of ``_BLOCK``
+    entries of y, so that x's and y's pieces stay in L1 across the passes (unblocked, in the
+    loop, each pass read them again from beyond L2: the step's working set is larger). Every
+    entry of y sums the same terms in the same order either way: the diagonal, then for each
+    d the d-th super- and subdiagonal's terms. For u = 0 (a diagonal modal matrix) it is the
+    elementwise product, to the last bit."""
     u = ab.shape[0] - 1
     n = ab.shape[1]
     d0 = ab[u]
     y = np.empty(n)
-    for j in range(n):
-        y[j] = d0[j] * x[j]
-    for d in range(1, u + 1):
-        # the d-th super- and subdiagonal: a[j] = A[j, j + d] = A[j + d, j]; on views, the
-        # loops vectorise (no index arithmetic inside)
-        a = ab[u - d][d:]
-        m = n - d
-        x_lo, x_hi, y_lo, y_hi = x[:m], x[d:], y[:m], y[d:]
-        for j in range(m):
-            y_hi[j] += a[j] * x_lo[j]
-        for j in range(m):
-            y_lo[j] += a[j] * x_hi[j]
+    for b0 in range(0, n, _BLOCK):
+        b1 = min(b0 + _BLOCK, n)
+        for j in range(b0, b1):
+            y[j] = d0[j] * x[j]
+        for d in range(1, u + 1):
+            # the d-th super- and subdiagonal, a[j] = ab[u - d, j] = A[j - d, j]: y[i] +=
+            # A[i, i - d] x[i - d] = a[i] x[i - d], then y[i] += A[i, i + d] x[i + d] =
+            # a[i + d] x[i + d]; on views, the loops vectorise (no index arithmetic inside)
+            a = ab[u - d]
+            lo = max(b0, d)
+            a_hi, x_hi, y_hi = a[lo:b1], x[lo - d : b1 - d], y[lo:b1]
+            for j in range(b1 - lo):
+                y_hi[j] += a_hi[j] * x_hi[j]
+            hi = min(b1, n - d)
+            if hi > b0:
+                a_lo, x_lo, y_lo = a[b0 + d : hi + d], x[b0 + d : hi + d], y[b0:hi]
+                for j in range(hi - b0):
+                    y_lo[j] += a_lo[j] * x_lo[j]
     return y
 
 
@@ -163,7 +191,6 @@ def _rows_times(dense, indptr, indices, data, x):
     return _csr_mv(indptr, indices, data, x)
 
 
-@entry
 def banded_cholesky(ab):
     """Cholesky factor of a symmetric positive definite matrix given in LAPACK's upper band
     form (LAPACK's pbtrf, unblocked: the band is a few DOFs wide).
@@ -181,18 +208,30 @@ def banded_cholesky(ab):
         elementwise product the modal path always did. A non-positive pivot gives NaN (the
         solution is then non-finite, which the loop reports).
     """
-    u = ab.shape[0] - 1
-    n = ab.shape[1]
+    # ab + 0 ab + 0 ab is ab, to the last bit, for a finite ab: one compiled factorisation
+    return banded_cholesky_of_sum(ab, ab, ab, 0.0, 0.0)
+
+
+@entry
+def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
+    """:func:`banded_cholesky` of abK + a0 abM + a1 abC (a step's matrix K + a0 M + a1 C, each
+    (u + 1, n) in upper band form), its entries summed where the factorisation reads them,
+    as numpy's ``abK + a0 * abM + a1 * abC`` would: the factor to the last bit, without the
+    sum's array (a pass writing and one reading as much as a band)."""
+    u = abK.shape[0] - 1
+    n = abK.shape[1]
     fac = np.zeros((n, u + 2))
     if u == 0:
         for j in range(n):
-            fac[j, 0] = np.sqrt(ab[0, j]) if ab[0, j] > 0.0 else np.nan
-            fac[j, 1] = 1.0 / ab[0, j]
+            a = abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j]
+            fac[j, 0] = np.sqrt(a) if a > 0.0 else np.nan
+            fac[j, 1] = 1.0 / a
         return fac
     for j in range(n):
         k0 = max(0, j - u)
         for i in range(k0, j + 1):
-            acc = ab[u + i - j, j]
+            r = u + i - j
+            acc = abK[r, j] + a0 * abM[r, j] + a1 * abC[r, j]
             for k in range(max(k0, i - u), i):
                 acc -= fac[i, u + k - i] * fac[j, u + k - j]
             if i < j:
@@ -208,7 +247,15 @@ def banded_cholesky(ab):
 def banded_solve(fac, b):
     """A^-1 b with A's factor from :func:`banded_cholesky` (LAPACK's pbtrs): U^T z = b
     forward, U x = z backward, both reading U by columns; past the first u rows every row
-    has u band entries (fixed-length inner loops on contiguous slices: twice as fast)."""
+    has u band entries.
+
+    The forward sweep is a chain: row j needs the u rows before it. Their values are kept in
+    registers (a window of the last :data:`_WINDOW`; a wider band reads its older rows from
+    x) rather than read back from x just after being stored there, which made the sweep's
+    cost depend on where the vectors happened to lie (a load of x aliasing a recent store:
+    120 to 430 us for the same 11 120-DOF solve; 85-90 us with the window). The terms are the
+    same, subtracted in the same order (the oldest row first): the solution to the last bit.
+    """
     u = fac.shape[1] - 2
     n = fac.shape[0]
     x = np.empty(n)
@@ -222,20 +269,41 @@ def banded_solve(fac, b):
         for k in range(j):
             acc -= fac[j, u + k - j] * x[k]
         x[j] = acc * fac[j, u + 1]
+    # w7 = x[j - 1], w6 = x[j - 2], ..., w0 = x[j - 8]; those beyond u unused, the rows
+    # beyond the window (u > 8) read from x (they were stored long before)
+    w0 = w1 = w2 = w3 = w4 = w5 = w6 = w7 = 0.0
+    for q in range(top):
+        w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, x[q]
     for j in range(top, n):
         f = fac[j]
-        xs = x[j - u : j]
         acc = b[j]
-        for k in range(u):
-            acc -= f[k] * xs[k]
-        x[j] = acc * f[u + 1]
+        for k in range(u - _WINDOW):
+            acc -= f[k] * x[j - u + k]
+        if u >= 8:
+            acc -= f[u - 8] * w0
+        if u >= 7:
+            acc -= f[u - 7] * w1
+        if u >= 6:
+            acc -= f[u - 6] * w2
+        if u >= 5:
+            acc -= f[u - 5] * w3
+        if u >= 4:
+            acc -= f[u - 4] * w4
+        if u >= 3:
+            acc -= f[u - 3] * w5
+        if u >= 2:
+            acc -= f[u - 2] * w6
+        acc -= f[u - 1] * w7
+        xj = acc * f[u + 1]
+        x[j] = xj
+        w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, xj
     for j in range(n - 1, top - 1, -1):
         f = fac[j]
         xj = x[j] * f[u + 1]
         x[j] = xj
-        xs = x[j - u : j]
+        base = j - u
         for k in range(u):
-            xs[k] -= f[k] * xj
+            x[base + k] -= f[k] * xj
     for j in range(top - 1, -1, -1):
         xj = x[j] * fac[j, u + 1]
         x[j] = xj

@@ -13,8 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _any, _band_mv, _dot, _equal, _is_finite, _small_mv, banded_solve
-from .droppers import _dropper_slack, _slack_preload, _slack_system
+from .band import _any, _band_mv, _equal, _is_finite, _small_mv, banded_solve
+from .droppers import (
+    _dropper_slack,
+    _row_dot,
+    _row_sub,
+    _slack_preload,
+    _slack_system,
+    _wt_times,
+)
 from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
 from .jit import inlined, kernel
 from .layout import (
@@ -48,25 +55,27 @@ from .layout import (
     _UNSETTLED,
     _V,
     _WGT,
+    _WIRE_ROWS,
     _X0,
     BLOWUP_SOLVE,
 )
-from .wire import _local_solve, _wire_at
+from .wire import _local_solve, _reader_dot, _wire_at
 
 
 @inlined
-def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd):
+def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd, rows, sparse):
     """Position and velocity back on the constraint along M^-1 Gc, in place (``Minv_n`` the
-    structure's M^-1 n); returns the drift removed [m] (NewmarkSolver._project)."""
+    structure's M^-1 n; ``rows``, ``sparse``: where n and n1 are nonzero, :func:`_reader_dot`);
+    returns the drift removed [m] (NewmarkSolver._project)."""
     head = share / m0
     m = s.shape[0]
-    den = _dot(n, Minv_n) + head
-    g = y[0] - zs - _dot(n, s)
+    den = _reader_dot(n, Minv_n, rows, sparse) + head
+    g = y[0] - zs - _reader_dot(n, s, rows, sparse)
     c = g / den
     for i in range(m):
         s[i] += Minv_n[i] * c
     y[0] -= g * head / den
-    gd = yd[0] - (v * zs1 + v * _dot(n1, s) + _dot(n, sd))
+    gd = yd[0] - (v * zs1 + v * _reader_dot(n1, s, rows, sparse) + _reader_dot(n, sd, rows, sparse))
     c = gd / den
     for i in range(m):
         sd[i] += Minv_n[i] * c
@@ -91,21 +100,20 @@ def _acc_contact(st, element, M, W, par):
     rhs_s = np.empty(m)
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
-    _slack_preload(rhs_s, slack, kslack, e0, B)
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
+    _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     for i in range(slack.shape[0]):
-        if not slack[i]:
-            continue
-        c = kslack[i] * _dot(B[i], s)
-        Bi = B[i]
-        for j in range(m):
-            rhs_s[j] -= c * Bi[j]
+        if slack[i]:
+            _row_sub(rhs_s, kslack[i] * _row_dot(i, s, 1.0, B, Bp, Bj, Bv), i, B, Bp, Bj, Bv)
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
     x0_s = banded_solve(fac_M, rhs_s)
     x1_s = _local_solve(fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS])
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
-    rest = v * v * zs2 + 2.0 * v * _dot(n1, sd) + v * v * _dot(n2, s)
-    ka_x0 = x0_p[0] - _dot(n, x0_s)
-    ka_x1 = x1_p[0] - _dot(n, x1_s)
+    rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
+    rest = v * v * zs2 + 2.0 * v * _reader_dot(n1, sd, rows, sparse)
+    rest += v * v * _reader_dot(n2, s, rows, sparse)
+    ka_x0 = x0_p[0] - _reader_dot(n, x0_s, rows, sparse)
+    ka_x1 = x1_p[0] - _reader_dot(n, x1_s, rows, sparse)
     lam = (rest - ka_x0) / ka_x1
     sdd_new = np.empty(m)
     for i in range(m):
@@ -135,11 +143,22 @@ def _step_contact(st, h, element, M, W, par, ipar):
     h = _step_length(h, dt)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
+    # where the wire's readers are nonzero (the FE element's free DOFs; the start's and the
+    # end's are on this piece's element: the same)
+    rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
+    # the vectors the readers make (n0.., na, vn1, c_s) are set where the readers are nonzero
+    # only, the support: rows[q] for q < 4 (FE), every q < m (modal); nothing reads them
+    # elsewhere (dot products by _reader_dot)
+    n_sup = 4 if sparse else m
     if hht:
         # the wire at the start (before the end's reading: FE's _local_solve reads the
         # last reading's free DOFs)
         _wire_at(par[_X0] + v * t, element, M, W)
-        n0, n10, n20 = w[0].copy(), w[1].copy(), w[2].copy()
+        n0, n10, n20 = np.empty(m), np.empty(m), np.empty(m)
+        for q in range(n_sup):
+            i = rows[q] if sparse else q
+            if i >= 0:
+                n0[i], n10[i], n20[i] = w[0, i], w[1, i], w[2, i]
         zs2_0 = wval[2]
     else:
         n0 = n10 = n20 = w[0]
@@ -155,36 +174,35 @@ def _step_contact(st, h, element, M, W, par, ipar):
     hM_s, hC_s = np.empty(m), np.empty(m)
     c_s, vn1 = np.empty(m), np.empty(m)
     m2v, mvv = -2.0 * v, -v * v
-    if hht:
-        # (ka_{n+1} - w ka_n).Q'': ka's wire part -n weighted; kv, kp at t_{n+1} (the
-        # start's are known: g_n below)
-        na = np.empty(m)
-        for i in range(m):
+    # (ka_{n+1} - w ka_n).Q'' with HHT: ka's wire part -n weighted; kv, kp at t_{n+1} (the
+    # start's are known: g_n below)
+    na = np.empty(m) if hht else n
+    for q in range(n_sup):
+        i = rows[q] if sparse else q
+        if i < 0:
+            continue
+        if hht:
             na[i] = n[i] - wgt * n0[i]
+        vn1[i] = m2v * n1[i]
+        c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
+    rhs_s = np.empty(m)
+    if hht:
+        # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
+        # into the C product
+        vC = np.empty(m)
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-            vn1[i] = m2v * n1[i]
-            c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
-        # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
-        # into the C product
-        r_s, r_p = _hht_forces(st, n0, M, par)
-        vC = np.empty(m)
-        for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
+        r_s, r_p = _hht_forces(st, n0, rows, sparse, M, par)
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
-        rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
-        na = n
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-            vn1[i] = m2v * n1[i]
-            c_s[i] = a0 * -n[i] + a1 * vn1[i] + mvv * n2[i]
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
-        rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
     if h == dt:
@@ -197,33 +215,41 @@ def _step_contact(st, h, element, M, W, par, ipar):
     if hht:
         rhs_p = pf + kap * (pm * hM_p) + _small_mv(pc, hC_p) + wgt * r_p
         c_p0 = a0 * kap
-        g_n = m2v * _dot(n10, sd) + mvv * _dot(n20, s) + mvv * zs2_0
-        d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _dot(na, hM_s)) + _dot(vn1, hC_s)
+        g_n = m2v * _reader_dot(n10, sd, rows, sparse) + mvv * _reader_dot(n20, s, rows, sparse)
+        g_n += mvv * zs2_0
+        d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _reader_dot(na, hM_s, rows, sparse))
+        d1 += _reader_dot(vn1, hC_s, rows, sparse)
     else:
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
         c_p0 = a0
-        d1 = v * v * zs2 + (hM_p[0] - _dot(n, hM_s)) + _dot(vn1, hC_s)
+        d1 = v * v * zs2 + (hM_p[0] - _reader_dot(n, hM_s, rows, sparse))
+        d1 += _reader_dot(vn1, hC_s, rows, sparse)
     x1_p = _small_mv(inv_p, gp)
     x0_p = _small_mv(inv_p, rhs_p)
-    cx1 = _dot(c_s, x1_s) + c_p0 * x1_p[0]
+    cx1 = _reader_dot(c_s, x1_s, rows, sparse) + c_p0 * x1_p[0]
     settled = False
     lam = 0.0
     Q_s = x1_s
     for _ in range(ipar[_MAXITER]):
         cnt[_ITER] += 1
         rhs = rhs_s.copy()
-        _slack_preload(rhs, slack, kslack, e0, B)
+        _slack_preload(rhs, slack, kslack, e0, B, Bp, Bj, Bv)
         x0_s = banded_solve(fac, rhs)
-        cx0 = _dot(c_s, x0_s) + c_p0 * x0_p[0]
+        cx0 = _reader_dot(c_s, x0_s, rows, sparse) + c_p0 * x0_p[0]
         Q_s = np.empty(m)
         if _any(slack):
             # Woodbury: x_j -> x_j - Z u_j, u_j = S^-1 W^T x_j
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
-            u0 = np.dot(S_inv, np.dot(Wt, x0_s))
-            u1 = np.dot(S_inv, np.dot(Wt, x1_s))
-            cZ = np.dot(Z, c_s)
+            u0 = np.dot(S_inv, _wt_times(slack, kslack, Wt, x0_s, B, Bp, Bj, Bv))
+            u1 = np.dot(S_inv, _wt_times(slack, kslack, Wt, x1_s, B, Bp, Bj, Bv))
+            if sparse:
+                cZ = np.empty(Z.shape[0])
+                for j in range(Z.shape[0]):
+                    cZ[j] = _reader_dot(c_s, Z[j], rows, sparse)
+            else:
+                cZ = np.dot(Z, c_s)
             lam = (d1 - (cx0 - np.dot(cZ, u0))) / (cx1 - np.dot(cZ, u1))
             corr = np.dot(Z.T, u0 + lam * u1)
             for i in range(m):
@@ -251,6 +277,8 @@ def _step_contact(st, h, element, M, W, par, ipar):
     Minv_n = _local_solve(
         fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
     )
-    drift = _project(n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p)
+    drift = _project(
+        n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
+    )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

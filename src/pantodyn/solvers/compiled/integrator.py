@@ -6,13 +6,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _dot, _small_mv, banded_cholesky
+from .band import _band_mv, _small_mv, banded_cholesky_of_sum
+from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (
     _ABC,
     _ABK,
     _ABM,
     _B,
+    _BJ,
+    _BP,
+    _BV,
     _E0,
     _FAC_REG,
     _INVP_REG,
@@ -50,42 +54,40 @@ def _regular_or(h, dt, M, a0, a1):
     regular step, made afresh for the pieces (NewmarkSolver._base)."""
     if h == dt:
         return M[_FAC_REG], M[_INVP_REG]
-    # K + a0 M + a1 C and pk + a0 diag(pm) + a1 pc, elementwise as numpy would (loops: a
-    # 2-D array expression compiles to several times the code)
-    abK, abM, abC = M[_ABK], M[_ABM], M[_ABC]
-    ab = np.empty(abK.shape)
-    for i in range(abK.shape[0]):
-        for j in range(abK.shape[1]):
-            ab[i, j] = abK[i, j] + a0 * abM[i, j] + a1 * abC[i, j]
+    # K + a0 M + a1 C (summed inside the factorisation) and pk + a0 diag(pm) + a1 pc,
+    # elementwise as numpy would (loops: a 2-D array expression compiles to several times
+    # the code)
     pm, pc, pk = M[_PM], M[_PC], M[_PK]
     n_p = pm.shape[0]
     A_p = np.empty((n_p, n_p))
     for i in range(n_p):
         for j in range(n_p):
             A_p[i, j] = pk[i, j] + a0 * (pm[i] if i == j else 0.0) + a1 * pc[i, j]
-    return banded_cholesky(ab), np.ascontiguousarray(np.linalg.inv(A_p))
+    fac = banded_cholesky_of_sum(M[_ABK], M[_ABM], M[_ABC], a0, a1)
+    return fac, np.ascontiguousarray(np.linalg.inv(A_p))
 
 
 @kernel
-def _hht_forces(st, n0, M, par):
+def _hht_forces(st, n0, rows, sparse, M, par):
     """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
     K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
     caller folds into its C product), r_p = C_p y' + K_p y - f_p + (1 - c) F e_0; n0 the
-    contact wire's reader at the state (read only when F != 0)."""
+    contact wire's reader at the state (read only when F != 0, and only where readers are
+    nonzero: ``rows``, ``sparse`` as :func:`~.wire._reader_dot`)."""
     _, force, _, s, _, _, y, yd, _, slack = st
     B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
     m = s.shape[0]
     r_s = _band_mv(M[_ABK], s)
+    Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     for i in range(slack.shape[0]):
-        if not slack[i]:
-            continue
-        c = kslack[i] * (_dot(B[i], s) + e0[i])
-        Bi = B[i]
-        for j in range(m):
-            r_s[j] += c * Bi[j]
+        if slack[i]:
+            c = kslack[i] * (_row_dot(i, s, 1.0, B, Bp, Bj, Bv) + e0[i])
+            _row_sub(r_s, -c, i, B, Bp, Bj, Bv)  # r_s += c B_i
     if force != 0.0:
-        for j in range(m):
-            r_s[j] -= force * n0[j]
+        for q in range(4 if sparse else m):
+            j = rows[q] if sparse else q
+            if j >= 0:
+                r_s[j] -= force * n0[j]
     r_p = _small_mv(M[_PC], yd) + _small_mv(M[_PK], y) - M[_PF]
     r_p[0] += par[_SHARE] * force
     return r_s, r_p
