@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 #: the modal solver's overrides by default: a coarse mesh and basis, a quick basis
-MODAL_SET = ["mesh.element_length=0.5", "modal.max_freq=100"]
+MODAL_SET = ["mesh.element_length=0.5", "modal.basis=global", "modal.max_freq=100"]
 
 
 def run(python: str, args: list[str], cache_dir: str, out: str) -> tuple[float, float]:

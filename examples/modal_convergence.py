@@ -70,6 +70,7 @@ def main() -> None:
                         f"{solver}-{f}Hz-{corr}",
                         [
                             f"simulation.solver={solver}",
+                            "modal.basis=global",
                             f"modal.max_freq={f}",
                             f"modal.correction={corr}",
                         ],
