@@ -410,6 +410,8 @@ def simulate(
         per[0] += (rec_y,)
     timings["post_s"] = time.perf_counter() - t0
     c = frictions[0]
+    explicit = getattr(engine, "integrator", None) == "central-difference"
+    rk4 = hasattr(engine, "substeps") and not explicit
     settings = {
         "solver": sim.solver,
         "contact_law": cfg.contact.law,
@@ -437,8 +439,11 @@ def simulate(
         # why the compiled loop was not used although asked for (None: used, or not asked)
         "time_loop_refusal": refusal,
         # modal-rk4: the RK4 sub-steps per time step it ran, and the stable step they keep to
-        "rk4_substeps": int(engine.substeps) if hasattr(engine, "substeps") else None,
-        "rk4_stable_step_s": float(engine.stable_step) if hasattr(engine, "stable_step") else None,
+        "rk4_substeps": int(engine.substeps) if rk4 else None,
+        "rk4_stable_step_s": float(engine.stable_step) if rk4 else None,
+        # direct-explicit: its central-difference sub-steps per time step and stable step
+        "explicit_substeps": int(engine.substeps) if explicit else None,
+        "explicit_stable_step_s": float(engine.stable_step) if explicit else None,
         "max_constraint_error_m": float(engine.max_constraint_error),
         "max_constraint_drift_m": float(getattr(engine, "max_constraint_drift", 0.0)),
         "pantodyn_version": __version__,

@@ -217,11 +217,12 @@ class Simulation(_Section):
     """The dynamic run: speed, solver, time step."""
 
     speed_kmh: float = Field(300.0, gt=0, description="[km/h] running speed")
-    solver: Literal["direct-newmark", "modal-rk4", "modal-newmark"] = Field(
+    solver: Literal["direct-newmark", "modal-rk4", "modal-newmark", "direct-explicit"] = Field(
         "direct-newmark",
         description="'direct-newmark' (implicit Newmark on the full FE model, the reference), "
-        "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4) or "
-        "'modal-newmark' (the same basis, integrated as direct-newmark)",
+        "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4), "
+        "'modal-newmark' (the same basis, integrated as direct-newmark) or 'direct-explicit' "
+        "(the FE model with a lumped mass, explicit central differences: no factorisation)",
     )
     time_step: float = Field(2e-4, gt=0, le=0.01, description="[s] time step")
     start_x: float | None = Field(
@@ -269,6 +270,12 @@ class Simulation(_Section):
         "the fewest that keep each sub-step within 0.9 of RK4's exact stable step on the basis "
         "(damping included: stiffness-damped top modes are overdamped and limit it); a count "
         "too small for stability is refused",
+    )
+    explicit_substeps: Annotated[int, Field(ge=1, le=10000)] | Literal["auto"] = Field(
+        "auto",
+        description="[-] direct-explicit only: central-difference sub-steps per time step; "
+        "'auto' takes the fewest that keep each sub-step within 0.9 of the lumped model's "
+        "stable step (damping included); a count too small for stability is refused",
     )
     compiled: bool = Field(
         True,

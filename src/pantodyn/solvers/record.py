@@ -49,4 +49,6 @@ def record(engine, n_rec, n_sup, support_uplift, progress):
 def record_train(engine, n_rec, n_sup, support_uplift, progress):
     """:func:`record` for several pantographs: force, contact, impulse and force integral
     (n_rec, k), one column per pantograph; y (n_rec, every mass stacked)."""
+    if hasattr(engine, "run_recorded"):  # direct-explicit: its compiled loop takes trains
+        return engine.run_recorded(n_rec, progress=progress)
     return _run_observed(engine, n_rec, n_sup, support_uplift, progress, engine.k)

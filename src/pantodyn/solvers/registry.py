@@ -8,6 +8,7 @@ from ..config.schema import ModelConfig
 from ..fem.model import Catenary
 from ..pantograph.lumped import LumpedPantograph
 from .base import Solver
+from .explicit import CentralDifferenceSolver
 from .modal import RK4Solver, modal_basis
 from .newmark import NewmarkSolver
 from .structure import fe_structure, modal_structure
@@ -29,6 +30,10 @@ SOLVERS = {
     "modal-newmark": SolverInfo(
         "modal-newmark",
         "Galerkin on FE modes (+ static corrections), the reference's implicit Newmark and contact",
+    ),
+    "direct-explicit": SolverInfo(
+        "direct-explicit",
+        "explicit central differences on the FE model with a lumped mass (no factorisation)",
     ),
 }
 
@@ -123,6 +128,8 @@ def make_solver(
         integrator=sim.integrator,
         alpha=sim.hht_alpha,
     )
+    if name == "direct-explicit":
+        return _explicit(cfg, cat, [pan], [contact], [0.0], common)
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
         engine, refusal = _newmark_engine(cfg, st, contact)
@@ -184,6 +191,8 @@ def make_train_solver(
         alpha=sim.hht_alpha,
     )
     asked = getattr(sim, "compiled", True)
+    if name == "direct-explicit":
+        return _explicit(cfg, cat, pans, contacts, offsets, common)
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
         solver = TrainNewmarkSolver(st, pans, contacts, **train, **integrator, **common)
@@ -210,4 +219,23 @@ def make_train_solver(
             else f"train.pantograph_offsets = {list(offsets)}: the compiled loop is "
             f"single-contact, {len(pans)} pantographs run the Python loop"
         )
+    return solver
+
+
+def _explicit(cfg: ModelConfig, cat: Catenary, pans, contacts, offsets, common) -> Solver:
+    """``direct-explicit`` for one pantograph or a train (its loop is compiled for both)."""
+    from .train import head_indices, stack_pantographs
+
+    st = fe_structure(cat, cfg.damping)
+    solver = CentralDifferenceSolver(
+        st,
+        stack_pantographs(pans) if len(pans) > 1 else pans[0],
+        contacts,
+        offsets,
+        head_indices(pans),
+        cfg.damping,
+        substeps=cfg.simulation.explicit_substeps,
+        **common,
+    )
+    solver.compiled_refusal = None
     return solver
