@@ -8,7 +8,9 @@ name only; `pantodyn.cli.COMMANDS` maps each name to its function.
 from __future__ import annotations
 
 import argparse
+import typing
 
+from ..config.schema import Simulation
 from ..version import __version__
 
 
@@ -225,7 +227,7 @@ def _add_run_args(p: argparse.ArgumentParser, speed: bool = True) -> None:
         )
     p.add_argument(
         "--solver",
-        choices=["direct-newmark", "modal-rk4", "modal-newmark"],
+        choices=typing.get_args(Simulation.model_fields["solver"].annotation),
         help="time integrator (default: simulation.solver)",
     )
     p.add_argument(

@@ -67,7 +67,11 @@ def stable_step(M_l: np.ndarray, K: sp.spmatrix, c_diag: np.ndarray, beta: float
     """
     d = 1.0 / np.sqrt(M_l)
     A = sp.diags(d) @ sp.csr_matrix(K) @ sp.diags(d)
-    lam, vec = sla.eigsh(A, k=1, which="LA", tol=1e-8)
+    if A.shape[0] <= 64:  # ARPACK needs k < n: a small model's top mode, densely
+        lam, vec = np.linalg.eigh(A.toarray())
+        lam, vec = lam[-1:], vec[:, -1:]
+    else:
+        lam, vec = sla.eigsh(A, k=1, which="LA", tol=1e-8)
     w = float(np.sqrt(max(lam[0], 0.0)))
     if w == 0.0:
         return np.inf, 0.0
