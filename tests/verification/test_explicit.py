@@ -161,6 +161,7 @@ def test_agrees_with_the_implicit_reference_on_a_short_line():
     assert s["explicit_stable_step_s"] * s["explicit_substeps"] >= s["time_step_s"] * 0.9
 
 
+@pytest.mark.filterwarnings("ignore::pantodyn.simulation.ShortRunIn")  # a short line: said
 def test_a_train_runs_compiled():
     cfg = pantodyn.load_config(
         "en50318-2002",
