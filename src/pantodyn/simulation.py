@@ -24,6 +24,7 @@ from .config import ConfigError, ModelConfig, load_config
 from .constants import KMH
 from .contact import CompatibilityContact, PenaltyContact
 from .fem.model import build_catenary
+from .notes import Note
 from .pantograph.lumped import lumped_pantograph
 from .results import PantographResult, Result
 from .solvers.base import SimulationError
@@ -499,15 +500,13 @@ _RECORDS = (
 )
 
 
-class ShortRunIn(UserWarning):
+class ShortRunIn(Note):
     """A train's leading pantograph starts closer to the analysis section than one pantograph
     would (at the first support): its start-up transient is in its statistics. Measured on
     en50318-2002 at 300 km/h: starting one span later than the first support moves sigma by
     2.1 and the actual minimum by 16 tolerances of the accuracy criterion (docs/performance.md),
     so the statistics of a train whose leading pantograph starts late are not those of a
     pantograph in steady running. The command line shows it as one ``note:`` line."""
-
-    cli_note = True
 
 
 def _note_short_run_in(cfg: ModelConfig, x_start: float, window, first_support: float) -> None:

@@ -17,7 +17,7 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "pantodyn"
 #: the pipeline, bottom up: a package may import only from its own rank or below (the
 #: architecture page draws it); modules of one rank may not import each other in a circle
 RANKS = [
-    {"version", "constants", "linkage", "_files", "cache"},
+    {"version", "constants", "linkage", "_files", "cache", "notes"},
     {"config"},
     {"catenary"},
     {"fem", "pantograph", "linalg"},

@@ -96,39 +96,27 @@ def main(argv: list[str] | None = None) -> int:
 
 @contextmanager
 def _one_line_warnings():
-    """Warnings during a command, each said in one line: a run that asked for the compiled
-    loop and cannot have it (CompiledLoopUnavailable) and the warnings whose class says
-    ``cli_note = True`` (the loop's cache unwritable, a sweep's case run again after its worker
-    died) at once, as a ``note:``; numpy's
+    """Warnings during a command, each said in one line: the notes (:class:`pantodyn.notes.Note`:
+    the compiled loop unavailable, the loop's cache unwritable, a train's short run-in, a
+    sweep's case run again after its worker died) once each, as a ``note:``; numpy's
     floating-point warnings (overflow in a solve that then fails its checks) collected, for one
     note after a command that succeeds (a failing one says why in its error line); others as
     one ``warning:`` line each."""
-    from ..solvers.registry import CompiledLoopUnavailable
+    from ..notes import Note
 
     numeric: list[str] = []
 
     def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, CompiledLoopUnavailable) or getattr(category, "cli_note", False):
+        if issubclass(category, Note):
             _say(f"note: {message}")
         elif issubclass(category, RuntimeWarning):
             numeric.append(f"{message}")
         else:
             _say(f"warning: {category.__name__}: {message}")
 
-    from ..simulation import ShortRunIn
-    from ..solvers.compiled.jit import JitCacheUnavailable
-    from ..sweep.run import CaseNote, CaseRetried
-
     with warnings.catch_warnings():
-        # said, not raised, whatever filters the caller has (the notes' classes)
-        for note in (
-            CompiledLoopUnavailable,
-            JitCacheUnavailable,
-            CaseNote,
-            CaseRetried,
-            ShortRunIn,
-        ):
-            warnings.simplefilter("once", note)
+        # said, not raised, whatever filters the caller has (every note's class)
+        warnings.simplefilter("once", Note)
         warnings.simplefilter("default", RuntimeWarning)
         warnings.showwarning = show
         yield numeric

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from ..config.schema import ModelConfig
 from ..fem.model import Catenary
+from ..notes import Note
 from ..pantograph.lumped import LumpedPantograph
 from .base import Solver
 from .explicit import CentralDifferenceSolver
@@ -38,7 +39,7 @@ SOLVERS = {
 }
 
 
-class CompiledLoopUnavailable(UserWarning):
+class CompiledLoopUnavailable(Note):
     """A run asked for the compiled time loop (``simulation.compiled = true``, the default) and
     cannot have it: it runs the Python loop (the same results to round-off, slower)."""
 

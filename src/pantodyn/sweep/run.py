@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from .._files import WriteError, hold_lock, make_dir
 from ..config import ConfigError, ModelConfig, load_config
+from ..notes import Note
 from .params import _one_line
 from .plan import Case, SweepPlan, plan_sweep
 from .storage import (
@@ -46,26 +47,20 @@ if TYPE_CHECKING:  # pandas and distributed are imported where they are used
 LOCKED = "another sweep is running in this folder (wait for it to finish, or give another -o)"
 
 
-class CaseNote(UserWarning):
+class CaseNote(Note):
     """A note a case's run gave (a warning meant for one ``note:`` line, e.g. that the time loop
     runs in Python), said once per sweep in the process that runs the sweep: a worker's own
     warnings would reach the terminal as raw Python warnings, once per worker."""
 
-    cli_note = True
-
 
 def _is_note(category: type) -> bool:
     """Whether a warning is one the command line shows as a ``note:`` line."""
-    from ..solvers.registry import CompiledLoopUnavailable
-
-    return issubclass(category, CompiledLoopUnavailable) or getattr(category, "cli_note", False)
+    return issubclass(category, Note)
 
 
-class CaseRetried(UserWarning):
+class CaseRetried(Note):
     """The worker running a case died (Dask's ``KilledWorker``: killed, out of memory, ...)
     and the case runs again, once. The command line shows it as one ``note:`` line."""
-
-    cli_note = True
 
 
 def run_case(

@@ -42,15 +42,15 @@ import warnings
 
 import numba
 
+from ...notes import Note
+
 #: why the kernels are compiled without a cache (None: they are cached)
 uncached: str | None = None
 
 
-class JitCacheUnavailable(UserWarning):
+class JitCacheUnavailable(Note):
     """numba has no writable folder for the compiled loop's cache: it is compiled in memory on
     every run. The command line shows it as one ``note:`` line."""
-
-    cli_note = True
 
 
 def _cached(**options):
