@@ -172,3 +172,36 @@ def test_a_train_runs_compiled():
     for p in r.pantographs:
         assert 100.0 < p.statistics["mean"] < 140.0
     assert r.solver_settings["time_loop"] == "compiled"
+
+
+def _line_operator():
+    cfg = pantodyn.load_config("en50318-2002", ["line.spans=2", "mesh.element_length=0.5"])
+    cat = build_catenary(cfg)
+    f = cat.free
+    return lumped_mass(cat.M)[f], cat.K[f][:, f], np.zeros(len(f)), cfg.damping.beta
+
+
+def test_stable_step_of_a_line_by_lanczos_against_dense():
+    m, K, c, beta = _line_operator()
+    h, w = stable_step(m, K, c, beta)
+    d = 1.0 / np.sqrt(m)
+    exact = np.sqrt(np.linalg.eigvalsh(d[:, None] * K.toarray() * d[None, :])[-1])
+    # Lanczos to 1e-4: a lower bound on omega_max within far less than the 0.9 safety factor
+    assert w == pytest.approx(exact, rel=1e-4) and w <= exact * (1 + 1e-12)
+
+
+def test_stable_step_falls_back_to_gershgorin(monkeypatch):
+    import scipy.sparse.linalg as spla
+
+    from pantodyn.solvers import explicit
+
+    m, K, c, beta = _line_operator()
+    h_lanczos, w_lanczos = stable_step(m, K, c, beta)
+
+    def no_convergence(*args, **kwargs):
+        raise spla.ArpackNoConvergence("no convergence", np.zeros(0), np.zeros((0, 0)))
+
+    monkeypatch.setattr(explicit.sla, "eigsh", no_convergence)
+    h, w = stable_step(m, K, c, beta)
+    # Gershgorin's bound is an upper bound on omega_max: a shorter, still stable step
+    assert w >= w_lanczos and h <= h_lanczos

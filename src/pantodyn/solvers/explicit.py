@@ -60,23 +60,38 @@ def stable_step(M_l: np.ndarray, K: sp.spmatrix, c_diag: np.ndarray, beta: float
     """The central-difference stable step [s] of the lumped model on its free DOFs, and its
     highest circular frequency [rad/s].
 
+    omega_max^2 is the largest eigenvalue of M^-1/2 K M^-1/2, by Lanczos (ARPACK) to a
+    relative 1e-4: a Ritz value is a lower bound, which the sub-steps' 0.9 of the stable step
+    covers many times over (on the presets' lines 1e-3 is within 1.1e-4 of the converged
+    value; 1e-8 took 15-80 s on the 15-span chen2017 line, whose identical spans cluster the
+    top of the spectrum). If Lanczos does not converge, Gershgorin's bound (an upper bound,
+    1.16x the largest eigenvalue on the presets) is used. The damping ratio of that mode: its
+    share of the diagonal damping plus beta omega / 2 (with the Gershgorin bound, the largest
+    c/m: every estimate errs on the side of a shorter step).
+
     Parameters
     ----------
     M_l : (n,) [kg] — lumped mass; K : (n, n) [N/m] — stiffness (droppers taut);
     c_diag : (n,) [N s/m] — diagonal damping; beta : float [s] — stiffness-proportional damping
     """
     d = 1.0 / np.sqrt(M_l)
-    A = sp.diags(d) @ sp.csr_matrix(K) @ sp.diags(d)
-    if A.shape[0] <= 64:  # ARPACK needs k < n: a small model's top mode, densely
-        lam, vec = np.linalg.eigh(A.toarray())
-        lam, vec = lam[-1:], vec[:, -1:]
-    else:
-        lam, vec = sla.eigsh(A, k=1, which="LA", tol=1e-8)
-    w = float(np.sqrt(max(lam[0], 0.0)))
+    A = (sp.diags(d) @ sp.csr_matrix(K) @ sp.diags(d)).tocsr()
+    c_m = c_diag / M_l
+    try:
+        if A.shape[0] <= 64:  # ARPACK needs k < n: a small model's top mode, densely
+            lam, vec = np.linalg.eigh(A.toarray())
+            lam, vec = lam[-1:], vec[:, -1:]
+        else:
+            lam, vec = sla.eigsh(A, k=1, which="LA", tol=1e-4, maxiter=20 * A.shape[0])
+        w = float(np.sqrt(max(lam[0], 0.0)))
+        phi = vec[:, 0]  # the mode, mass-normalised in these coordinates
+        c_share = float(phi @ (c_m * phi)) / float(phi @ phi)
+    except sla.ArpackNoConvergence:
+        w = float(np.sqrt(abs(A).sum(axis=1).max()))
+        c_share = float(c_m.max())
     if w == 0.0:
         return np.inf, 0.0
-    phi = vec[:, 0]  # mass-normalised mode of the lumped model: phi^T diag(c/m) phi
-    xi = (float(phi @ (c_diag / M_l * phi)) + beta * w * w) / (2.0 * w)
+    xi = (c_share + beta * w * w) / (2.0 * w)
     return 2.0 / w * (np.sqrt(1.0 + xi * xi) - xi), w
 
 
