@@ -205,3 +205,48 @@ def test_stable_step_falls_back_to_gershgorin(monkeypatch):
     h, w = stable_step(m, K, c, beta)
     # Gershgorin's bound is an upper bound on omega_max: a shorter, still stable step
     assert w >= w_lanczos and h <= h_lanczos
+
+
+def test_head_on_the_wire_in_contact_and_below_it_in_flight(monkeypatch):
+    """The forward-increment multiplier holds the head exactly on the wire at every sub-step
+    end in contact and never lets it above the wire: checked at every record step from the
+    loop's own state, the wire read independently (static + dynamic field, Hermite functions
+    of pantodyn.fem.modes.wire_field)."""
+    from pantodyn.fem.modes import wire_field
+    from pantodyn.solvers import explicit
+
+    cfg = pantodyn.load_config(
+        "en50318-2002", ["line.spans=2", "analysis.spans=[]", "mesh.element_length=1.0"]
+    )
+    cat = build_catenary(cfg)
+    seen = {"contact": 0, "free": 0}
+    real = explicit.run_chunk
+    state_holder = {}
+
+    def checked(state, k0, k1, *rest):
+        last = k0 - 1
+        for k in range(k0, k1):  # one record step at a time, then look
+            last = real(state, k, k + 1, *rest)
+            X, _, y, _, lam, _, tk, _, contact = state
+            n = cat.mesh.n_nodes
+            # the static field plus the dynamic one, back in the node-by-node DOF order
+            u = cat.static.u + X[explicit.kind_major(n)]
+            x = state_holder["x0"] + state_holder["v"] * tk[0]
+            z, _, _ = wire_field(cat.mesh, u, "contact_wire", x)
+            assert lam[0] >= 0.0
+            if contact[0]:
+                seen["contact"] += 1
+                assert abs(y[0] - z) < 1e-12, (k, y[0], z)  # heights ~0.1 m: round-off
+            else:
+                seen["free"] += 1
+                assert y[0] - z < 0.0, (k, y[0], z)  # below the wire: free flight
+        return last
+
+    monkeypatch.setattr(explicit, "run_chunk", checked)
+    sim = cfg.simulation
+    from pantodyn.simulation import run_extent
+
+    x0, _, _ = run_extent(cfg)
+    state_holder.update(x0=x0, v=sim.speed_kmh / 3.6)
+    r = simulate(cfg, solver="direct-explicit")
+    assert r.counters["contact_losses"] >= 1 and seen["free"] >= 1 and seen["contact"] >= 100
