@@ -250,3 +250,33 @@ def test_head_on_the_wire_in_contact_and_below_it_in_flight(monkeypatch):
     state_holder.update(x0=x0, v=sim.speed_kmh / 3.6)
     r = simulate(cfg, solver="direct-explicit")
     assert r.counters["contact_losses"] >= 1 and seen["free"] >= 1 and seen["contact"] >= 100
+
+
+PENALTY_SHORT = SHORT + ["contact.law=penalty", "simulation.start_x=50", "simulation.end_x=115"]
+
+
+def test_penalty_agrees_with_the_implicit_penalty_run():
+    """The penalty law, stepped explicitly, against direct-newmark's (the Python loop: the
+    penalty law has no compiled Newmark loop) on the same short stretch: both discretise the
+    same line and law, so their statistics differ by the two discretisations' errors."""
+    cfg = pantodyn.load_config("en50318-2002", PENALTY_SHORT)
+    explicit = simulate(cfg, solver="direct-explicit")
+    python_loop = pantodyn.load_config(
+        "en50318-2002", PENALTY_SHORT + ["simulation.compiled=false"]
+    )
+    implicit = simulate(python_loop, solver="direct-newmark")
+    errors = criterion_errors(explicit.statistics, implicit.statistics)
+    assert max(errors.values()) <= 2.0, errors
+
+
+def test_a_stiff_penalty_spring_shortens_the_step():
+    """k_p enters the stable step (omega_max^2 <= the line's + k_p times the largest point
+    mobility): a spring 1e4 times the preset's needs more sub-steps, and the run stays finite."""
+    soft = pantodyn.load_config("en50318-2002", PENALTY_SHORT)
+    stiff = pantodyn.load_config("en50318-2002", PENALTY_SHORT + ["contact.stiffness=5e8"])
+    a = simulate(soft, solver="direct-explicit").solver_settings
+    r = simulate(stiff, solver="direct-explicit")
+    b = r.solver_settings
+    assert b["explicit_stable_step_s"] < a["explicit_stable_step_s"]
+    assert b["explicit_substeps"] > a["explicit_substeps"]
+    assert np.isfinite(r.statistics["mean"])

@@ -56,7 +56,14 @@ def wire_stencil(K_wires: sp.spmatrix, n_nodes: int) -> np.ndarray:
     return coef
 
 
-def stable_step(M_l: np.ndarray, K: sp.spmatrix, c_diag: np.ndarray, beta: float):
+def stable_step(
+    M_l: np.ndarray,
+    K: sp.spmatrix,
+    c_diag: np.ndarray,
+    beta: float,
+    extra_omega2: float = 0.0,
+    extra_damping: float = 0.0,
+):
     """The central-difference stable step [s] of the lumped model on its free DOFs, and its
     highest circular frequency [rad/s].
 
@@ -73,6 +80,11 @@ def stable_step(M_l: np.ndarray, K: sp.spmatrix, c_diag: np.ndarray, beta: float
     ----------
     M_l : (n,) [kg] — lumped mass; K : (n, n) [N/m] — stiffness (droppers taut);
     c_diag : (n,) [N s/m] — diagonal damping; beta : float [s] — stiffness-proportional damping
+    extra_omega2 : float [1/s^2] — a stiffness added at one point (the penalty springs), as
+        an upper bound of its largest eigenvalue in these coordinates (k_p times the largest
+        point mobility): omega_max^2 <= the line's + this (Weyl's inequality)
+    extra_damping : float [1/s] — the same for a dashpot there (c_p times the mobility),
+        added to the damping rate 2 xi omega
     """
     d = 1.0 / np.sqrt(M_l)
     A = (sp.diags(d) @ sp.csr_matrix(K) @ sp.diags(d)).tocsr()
@@ -89,9 +101,10 @@ def stable_step(M_l: np.ndarray, K: sp.spmatrix, c_diag: np.ndarray, beta: float
     except sla.ArpackNoConvergence:
         w = float(np.sqrt(abs(A).sum(axis=1).max()))
         c_share = float(c_m.max())
+    w = float(np.sqrt(w * w + extra_omega2))
     if w == 0.0:
         return np.inf, 0.0
-    xi = (c_share + beta * w * w) / (2.0 * w)
+    xi = (c_share + extra_damping + beta * w * w) / (2.0 * w)
     return 2.0 / w * (np.sqrt(1.0 + xi * xi) - xi), w
 
 
@@ -144,16 +157,13 @@ class CentralDifferenceSolver:
     ):
         if x_end <= x_start:
             raise SimulationError(f"end_x = {x_end} m must lie beyond start_x = {x_start} m")
+        self.penalty = not getattr(laws[0], "constrained", True)
         for law in laws:
-            if not getattr(law, "constrained", False):
-                raise ValueError(
-                    "contact.law = 'penalty': direct-explicit holds the head on the wire "
-                    "(contact.law = 'compatibility')"
-                )
-            if law.imposition != "lagrange":
+            if law.imposition not in ("lagrange", "penalty"):
                 raise ValueError(
                     f"contact.formulation = {law.imposition!r}: direct-explicit imposes "
-                    "compatibility by its multiplier (contact.formulation = 'lagrange')"
+                    "compatibility by its multiplier (contact.formulation = 'lagrange') or "
+                    "takes the penalty law"
                 )
         if damping.kind not in ("rayleigh", "viscous"):
             raise ValueError(
@@ -233,12 +243,19 @@ class CentralDifferenceSolver:
             np.array([law.head_share for law in self.laws], dtype=float),
             self.offsets,
             np.ascontiguousarray(mesh.support_nodes, dtype=np.int64),
+            np.array([getattr(law, "stiffness", 0.0) for law in self.laws], dtype=float),
+            np.array([getattr(law, "damping", 0.0) for law in self.laws], dtype=float),
         )
         self._rho = float(cat.compression_ratio)
         # the stable step: the line's (free DOFs, droppers taut) and the pantographs'
         f = cat.free
+        extra = (0.0, 0.0)
+        if self.penalty:  # the penalty springs and dashpots at the heads
+            mobility = self._largest_mobility(ml_full, free)
+            kp, cp = self._model[-2], self._model[-1]
+            extra = (float(kp.max()) * mobility, float(cp.max()) * mobility)
         line_step, self.omega_max = stable_step(
-            ml_full[f], cat.K[f][:, f], c_full[f], self._rayleigh_beta
+            ml_full[f], cat.K[f][:, f], c_full[f], self._rayleigh_beta, *extra
         )
         pan_step = min(
             pantograph_stable_step(
@@ -261,6 +278,21 @@ class CentralDifferenceSolver:
                     f"{int(np.ceil(self.dt / self.stable_step))} or 'auto'"
                 )
 
+    def _largest_mobility(self, ml_full: np.ndarray, free: np.ndarray) -> float:
+        """An upper bound [1/kg] of the point mobility N M^-1 N^T of the contact wire plus
+        (1 - c)/m_0 of a head, over every element and point: |N_w| <= 1 and |N_slope| <=
+        (4/27) h (the Hermite functions' largest values)."""
+        mesh = self.structure.cat.mesh
+        base = DOF_PER_NODE * np.arange(mesh.n_nodes) + WIRE_OFFSET["contact_wire"]
+        inv = np.where(free, 1.0 / np.where(ml_full > 0.0, ml_full, 1.0), 0.0)
+        h = mesh.element_lengths
+        node_w, node_s = inv[base], inv[base + 1]
+        per_element = node_w[:-1] + node_w[1:] + (4.0 * h / 27.0) ** 2 * (node_s[:-1] + node_s[1:])
+        heads = max(
+            law.head_share / self.pan.mass[j] for law, j in zip(self.laws, self.heads, strict=True)
+        )
+        return float(per_element.max() + heads)
+
     def _blocks(self):
         ends = list(self.heads[1:]) + [self.pan.n]
         return [np.arange(a, b) for a, b in zip(self.heads, ends, strict=True)]
@@ -268,7 +300,9 @@ class CentralDifferenceSolver:
     # -- the run ---------------------------------------------------------------------------
     def initial_state(self):
         """(X, V, y, yd, lam, elem, t, fint, contact): the line at rest in its static shape,
-        each pantograph static with its head on the wire, moving with the static profile."""
+        each pantograph static with its head at the wire's height; held on it (compatibility)
+        it moves with the static profile and carries its static force, under the penalty law
+        it starts at rest with no force, as in the other solvers."""
         st, n = self.structure, self._n_nodes
         X, V = np.zeros(4 * n), np.zeros(4 * n)
         y, yd = np.zeros(self.pan.n), np.zeros(self.pan.n)
@@ -280,10 +314,12 @@ class CentralDifferenceSolver:
             wp = st.wire_point(x)
             block = _chain(self.pan, b)
             y[b], f0 = block.static_position(wp.zs)
-            yd[b[0]] = self.v * wp.zs1
-            lam[j] = f0 / law.head_share
+            if not self.penalty:
+                yd[b[0]] = self.v * wp.zs1
+                lam[j] = f0 / law.head_share
             elem[j] = min(max(int(np.searchsorted(xs, x, side="right")) - 1, 0), len(xs) - 2)
-        return (X, V, y, yd, lam, elem, np.zeros(1), np.zeros(self.k), np.ones(self.k, bool))
+        contact = np.full(self.k, not self.penalty)
+        return (X, V, y, yd, lam, elem, np.zeros(1), np.zeros(self.k), contact)
 
     def run_recorded(self, n_rec: int, progress=None):
         """Integrate from start_x to end_x, recording every ``time_step``.
@@ -299,9 +335,9 @@ class CentralDifferenceSolver:
         rec_f, rec_i = np.zeros((n_rec, k)), np.zeros((n_rec, k))
         rec_c = np.zeros((n_rec, k), dtype=bool)
         rec_y = np.zeros((n_rec, self.pan.n))
-        sup = self._model[-1]
+        sup = self._model[18]
         rec_u = np.zeros((n_rec, len(sup)))
-        rec_f[0], rec_c[0], rec_y[0] = state[4], True, state[2]
+        rec_f[0], rec_c[0], rec_y[0] = state[4], state[8], state[2]
         par = np.array(
             [
                 self._rayleigh_beta,
@@ -311,6 +347,7 @@ class CentralDifferenceSolver:
                 self.dt / self.substeps,
                 self.x_start,
                 float(self.substeps),
+                float(self.penalty),
             ]
         )
         counters = np.zeros(len(COUNTERS), dtype=np.int64)

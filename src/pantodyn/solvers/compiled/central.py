@@ -29,6 +29,8 @@ on the wire along N^T and -(1 - c) lambda on the head, which closes the gap exac
 predicted below the wire flies free (lambda = 0). Loss and regain are therefore the sign of
 the predicted gap at each sub-step (a regain is the inelastic impact: the head and the wire
 leave the sub-step together). lambda is the sub-step's mean contact force (its impulse / h).
+Under the penalty law (``contact.law = "penalty"``) the force is instead the law's, ``k_p g +
+c_p g'`` while positive, of the sub-step's start state, applied like the line's own forces.
 
 The loop records at every ``time_step`` (``n_sub`` sub-steps): time, each head's force and
 contact state at the record instant, the pantographs' displacements, the contact wire's
@@ -112,6 +114,36 @@ def internal_forces(X, V, W, F, coef, kg, cd, beta, N, Bp, Bi, Bd, k_t, e0, rho)
     return slack
 
 
+@kernel
+def _element(xs, x, e, counters):
+    """The element under x [m], searched forward from element e (the heads move forward);
+    each node passed is counted."""
+    N = xs.shape[0]
+    while e < N - 2 and xs[e + 1] <= x:
+        e += 1
+        counters[7] += 1
+    return e
+
+
+@kernel
+def _hermite(xs, x, e):
+    """The contact wire's cubic Hermite functions at x on element e: the weights of (w_e,
+    w'_e, w_e+1, w'_e+1) for the height, and for the slope [1/m]."""
+    L = xs[e + 1] - xs[e]
+    xi = (x - xs[e]) / L
+    xi2 = xi * xi
+    xi3 = xi2 * xi
+    n0 = 1.0 - 3.0 * xi2 + 2.0 * xi3
+    n1 = L * (xi - 2.0 * xi2 + xi3)
+    n2 = 3.0 * xi2 - 2.0 * xi3
+    n3 = L * (xi3 - xi2)
+    d0 = (-6.0 * xi + 6.0 * xi2) / L
+    d1 = 1.0 - 4.0 * xi + 3.0 * xi2
+    d2 = (6.0 * xi - 6.0 * xi2) / L
+    d3 = 3.0 * xi2 - 2.0 * xi
+    return n0, n1, n2, n3, d0, d1, d2, d3
+
+
 @entry
 def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec_y, rec_u, rec_i):
     """Record steps k0 .. k1-1 (each ``n_sub`` sub-steps) from ``state``, in place.
@@ -120,16 +152,20 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
         fint (k,) [N s], contact (k,) bool)
     model : (coef (4, 2, 3, N), kg, cd, inv_m (4N,), Bp, Bi, Bd, k_t, e0, xs (N,), wst (N, 2),
         mp (n_p,), Kp, Cp (n_p, n_p), Fp (n_p,), heads (k,) int, share (k,), offsets (k,),
-        sup (n_sup,) int)
-    par : (beta, rho, v, dt, h, x_start, n_sub)
+        sup (n_sup,) int, kp (k,) [N/m], cp (k,) [N s/m])
+    par : (beta, rho, v, dt, h, x_start, n_sub, penalty)
     Returns the index of the last record step taken (k1 - 1, or earlier on an error).
+
+    With ``penalty`` the heads meet the wire through the penalty law instead (``F_c = k_p g
+    + c_p g'`` while positive, g = y_0 - z_w, z_w' = v (z_s' + w') + w_t), a force of the
+    sub-step's start state like the line's own.
     """
     X, V, y, yd, lam, elem, tk, fint, contact = state
-    coef, kg, cd, inv_m, Bp, Bi, Bd, k_t, e0, xs, wst, mp, Kp, Cp, Fp, heads, share, offs, sup = (
-        model
-    )
+    coef, kg, cd, inv_m, Bp, Bi, Bd, k_t, e0, xs, wst, mp, Kp, Cp, Fp = model[:15]
+    heads, share, offs, sup, kp, cpd = model[15:]
     beta, rho, v, h, x_start = par[0], par[1], par[2], par[4], par[5]
     n_sub = int(par[6])
+    penalty = par[7] != 0.0
     N = xs.shape[0]
     n4 = 4 * N
     n_p = mp.shape[0]
@@ -143,33 +179,56 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
             slack = internal_forces(X, V, W, F, coef, kg, cd, beta, N, Bp, Bi, Bd, k_t, e0, rho)
             if slack > counters[4]:
                 counters[4] = slack
-            for j in range(n4):
-                V[j] -= h * F[j] * inv_m[j]
-                X[j] += h * V[j]
             for a in range(n_p):
                 f = Fp[a]
                 for b in range(n_p):
                     f -= Kp[a, b] * y[b] + Cp[a, b] * yd[b]
                 fp[a] = f
+            if penalty:
+                for j in range(n_h):
+                    x = x_start + v * tk[0] - offs[j]
+                    e = _element(xs, x, elem[j], counters)
+                    elem[j] = e
+                    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite(xs, x, e)
+                    i0 = 2 * N + e
+                    i1 = 3 * N + e
+                    z = n0 * (wst[e, 0] + X[i0]) + n1 * (wst[e, 1] + X[i1])
+                    z += n2 * (wst[e + 1, 0] + X[i0 + 1]) + n3 * (wst[e + 1, 1] + X[i1 + 1])
+                    slope = d0 * (wst[e, 0] + X[i0]) + d1 * (wst[e, 1] + X[i1])
+                    slope += d2 * (wst[e + 1, 0] + X[i0 + 1]) + d3 * (wst[e + 1, 1] + X[i1 + 1])
+                    zd = v * slope + n0 * V[i0] + n1 * V[i1] + n2 * V[i0 + 1] + n3 * V[i1 + 1]
+                    hd = heads[j]
+                    fc = kp[j] * (y[hd] - z) + cpd[j] * (yd[hd] - zd)
+                    if fc > 0.0:
+                        F[i0] -= fc * n0
+                        F[i1] -= fc * n1
+                        F[i0 + 1] -= fc * n2
+                        F[i1 + 1] -= fc * n3
+                        fp[hd] -= share[j] * fc
+                        lam[j] = fc
+                        if not contact[j]:
+                            counters[2] += 1
+                        contact[j] = True
+                    else:
+                        lam[j] = 0.0
+                        if contact[j]:
+                            counters[1] += 1
+                        contact[j] = False
+                    fint[j] += h * lam[j]
+            for j in range(n4):
+                V[j] -= h * F[j] * inv_m[j]
+                X[j] += h * V[j]
             for a in range(n_p):
                 yd[a] += h * fp[a] / mp[a]
                 y[a] += h * yd[a]
             tk[0] += h
+            if penalty:
+                continue
             for j in range(n_h):
                 x = x_start + v * tk[0] - offs[j]
-                e = elem[j]
-                while e < N - 2 and xs[e + 1] <= x:
-                    e += 1
-                    counters[7] += 1
+                e = _element(xs, x, elem[j], counters)
                 elem[j] = e
-                L = xs[e + 1] - xs[e]
-                xi = (x - xs[e]) / L
-                xi2 = xi * xi
-                xi3 = xi2 * xi
-                n0 = 1.0 - 3.0 * xi2 + 2.0 * xi3
-                n1 = L * (xi - 2.0 * xi2 + xi3)
-                n2 = 3.0 * xi2 - 2.0 * xi3
-                n3 = L * (xi3 - xi2)
+                n0, n1, n2, n3, _, _, _, _ = _hermite(xs, x, e)
                 i0 = 2 * N + e
                 i1 = 3 * N + e
                 zs = n0 * wst[e, 0] + n1 * wst[e, 1] + n2 * wst[e + 1, 0] + n3 * wst[e + 1, 1]
