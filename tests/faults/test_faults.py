@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -341,8 +342,10 @@ def test_no_space_for_the_output_is_one_line_and_keeps_earlier_results(small_dis
     grown = _run(_sweep_cmd(out, "100,110,120"))
     assert grown.returncode == 1
     line = _one_line(grown.stderr)
-    assert line.startswith(f"error: cannot write {out / 'cases'}/") and line.endswith(
-        "/result.nc: No space left on device (RuntimeError: NetCDF: HDF error)"
+    # netCDF's own words after "NetCDF:" depend on which write the full disk refused (the
+    # file's attributes hold the resolved config: "HDF error", "Can't open HDF5 attribute")
+    assert line.startswith(f"error: cannot write {out / 'cases'}/") and re.search(
+        r"/result\.nc: No space left on device \(RuntimeError: NetCDF: [^()]+\)$", line
     ), line
     assert len(_cases(out)) == 2 and _temp_files(out) == []  # the new case: no record
     assert {k: v for k, v in _files(out).items() if k.startswith("cases/")} == {

@@ -9,7 +9,6 @@ from ..fem.model import Catenary
 from ..notes import Note
 from ..pantograph.lumped import LumpedPantograph
 from .base import Solver
-from .explicit import CentralDifferenceSolver
 from .modal import RK4Solver, modal_basis
 from .newmark import NewmarkSolver
 from .structure import fe_structure, modal_structure
@@ -224,7 +223,10 @@ def make_train_solver(
 
 
 def _explicit(cfg: ModelConfig, cat: Catenary, pans, contacts, offsets, common) -> Solver:
-    """``direct-explicit`` for one pantograph or a train (its loop is compiled for both)."""
+    """``direct-explicit`` for one pantograph or a train (its loop is compiled for both).
+    Imported here, not at the top: importing the compiled kernels' module decorates them,
+    which must happen inside the command's warning handling (a read-only install's note)."""
+    from .explicit import CentralDifferenceSolver
     from .train import head_indices, stack_pantographs
 
     st = fe_structure(cat, cfg.damping)
