@@ -106,7 +106,9 @@ def check_run(cfg: ModelConfig) -> None:
     if v >= c:
         raise ConfigError(
             f"simulation.speed_kmh = {sim.speed_kmh:g}: at or above the contact wire's wave "
-            f"speed {c / KMH:.1f} km/h (sqrt(T/rhoA) = {c:.1f} m/s); must be below it"
+            f"speed {c / KMH:.1f} km/h (sqrt(contact_wire.tension / contact_wire.linear_mass) "
+            f"= sqrt({cw.tension:g} N / {cw.linear_mass:g} kg/m) = {c:.1f} m/s); must be below "
+            "it"
         )
     if sim.solver not in SOLVERS:
         raise ConfigError(f"simulation.solver = {sim.solver!r}: allowed {', '.join(SOLVERS)}")
