@@ -280,3 +280,30 @@ def test_a_stiff_penalty_spring_shortens_the_step():
     assert b["explicit_stable_step_s"] < a["explicit_stable_step_s"]
     assert b["explicit_substeps"] > a["explicit_substeps"]
     assert np.isfinite(r.statistics["mean"])
+
+
+@pytest.mark.filterwarnings("ignore::pantodyn.simulation.ShortRunIn")  # a short line: said
+def test_a_train_agrees_with_the_implicit_train():
+    """Two pantographs 50 m apart on 5 spans against direct-newmark's train solver (its Python
+    loop, ~16 s). Measured (tolerances of the criterion, leading / trailing): mean 0.14 / 0.12,
+    sigma 0.32 / 0.17, Fm+3sigma 0.23 / 0.15, Fm-3sigma 0.23 / 0.15, max 0.30 / 0.20, uplift
+    0.15 / 0.04; the actual minimum 0.05 / 3.41 and the loss of contact 1.82 / 3.33 (0.18 /
+    0.33 point): the lumped line's known difference in the unfiltered force (docs/explicit.md),
+    so those two are held to what the single-pantograph cases show (min within 5 tolerances,
+    loss of contact within 0.5 point) and the rest to the criterion."""
+    cfg = pantodyn.load_config(
+        "en50318-2002",
+        ["line.spans=5", "analysis.spans=[3]", "train.pantograph_offsets=[0.0, 50.0]"],
+    )
+    a = simulate(cfg, solver="direct-explicit")
+    python_loop = pantodyn.load_config(
+        "en50318-2002",
+        ["line.spans=5", "analysis.spans=[3]", "train.pantograph_offsets=[0.0, 50.0]"]
+        + ["simulation.compiled=false"],  # the Newmark train runs in Python: asked, not noted
+    )
+    b = simulate(python_loop, solver="direct-newmark")
+    for pa, pb in zip(a.pantographs, b.pantographs, strict=True):
+        errors = criterion_errors(pa.statistics, pb.statistics)
+        loss, low = errors.pop("loss_pct"), errors.pop("min")
+        assert max(errors.values()) <= 1.0, errors
+        assert low <= 5.0 and loss <= 5.0, (low, loss)
