@@ -223,7 +223,8 @@ class Simulation(_Section):
         "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4), "
         "'modal-newmark' (the same basis, integrated as direct-newmark) or 'direct-explicit' "
         "(the FE model with a lumped mass, explicit central differences: ~8x less CPU, force "
-        "statistics within the accuracy criterion, the loss of contact 0.1-0.4 point off; "
+        "statistics within the accuracy criterion on the reference cases, the loss of contact "
+        "0.1-0.4 point off; "
         "docs/explicit.md)",
     )
     time_step: float = Field(2e-4, gt=0, le=0.01, description="[s] time step")
