@@ -250,6 +250,8 @@ def test_head_on_the_wire_in_contact_and_below_it_in_flight(monkeypatch):
     state_holder.update(x0=x0, v=sim.speed_kmh / 3.6)
     r = simulate(cfg, solver="direct-explicit")
     assert r.counters["contact_losses"] >= 1 and seen["free"] >= 1 and seen["contact"] >= 100
+    # the solver's own account of it, over every sub-step: round-off too
+    assert 0.0 < r.solver_settings["max_constraint_error_m"] < 1e-12
 
 
 PENALTY_SHORT = SHORT + ["contact.law=penalty", "simulation.start_x=50", "simulation.end_x=115"]

@@ -351,7 +351,7 @@ class CentralDifferenceSolver:
             ]
         )
         counters = np.zeros(len(COUNTERS), dtype=np.int64)
-        err = np.zeros(3)
+        err = np.zeros(4)
         step = 1
         with threadpool_limits(limits=1, user_api="blas"), flushed_subnormals():
             while step <= n_steps:
@@ -372,6 +372,7 @@ class CentralDifferenceSolver:
                     rec_i,
                 )
                 self._collect(counters, state)
+                self.max_constraint_error = float(err[3])
                 self._raise(err)
                 step = last + 1
                 if progress is not None:
@@ -390,7 +391,7 @@ class CentralDifferenceSolver:
         self.force_integral = fint.copy() if self.k > 1 else float(fint[0])
 
     def _raise(self, err) -> None:
-        code, t, y0 = err
+        code, t, y0 = err[:3]
         if code == BLOWUP_STATE:
             raise SimulationError(
                 f"numerical blow-up at t = {t:.4f} s (x = {self.x_start + self.v * t:.2f} m): "

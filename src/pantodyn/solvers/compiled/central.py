@@ -44,7 +44,8 @@ import numpy as np
 
 from .jit import entry, kernel
 
-#: error codes (err[0]); err[1] the time [s], err[2] the head's displacement [m]
+#: error codes (err[0]); err[1] the time [s], err[2] the head's displacement [m]; err[3] is
+#: the largest gap [m] left between a held head and the wire (round-off)
 OK, BLOWUP_STATE, RUNAWAY = 0, 2, 3
 
 #: counters, in the order of Solver.counters (dropper iterations, unsettled active sets and
@@ -256,6 +257,9 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
                     X[i1 + 1] += h * p * n3 * inv_m[i1 + 1]
                     yd[hd] -= p * m0
                     y[hd] -= h * p * m0
+                    # what the correction left of the gap: round-off (Solver's constraint error)
+                    wz = n0 * X[i0] + n1 * X[i1] + n2 * X[i0 + 1] + n3 * X[i1 + 1]
+                    err[3] = max(err[3], abs(y[hd] - zs - wz))
                     if not contact[j]:
                         counters[2] += 1
                     contact[j] = True
