@@ -25,9 +25,11 @@ from threadpoolctl import threadpool_limits
 from ..fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ..fem.lumping import lumped_mass
 from .base import SimulationError
-from .compiled.central import BLOWUP_STATE, COUNTERS, RUNAWAY, run_chunk
+from .compiled.central import run_chunk
 from .compiled.fpenv import flushed_subnormals
+from .compiled.layout import BLOWUP_STATE, COUNTER_NAMES, RUNAWAY
 from .structure import Structure
+from .train import head_indices, stack_pantographs
 
 #: each sub-step at most this share of the stable step
 SAFETY = 0.9
@@ -127,10 +129,11 @@ class CentralDifferenceSolver:
     Parameters
     ----------
     structure : Structure — the FE structure (``fe_structure``: support rows, free DOFs)
-    pantograph : LumpedPantograph — every pantograph's chain stacked, heads at ``heads``
-    laws : list of CompatibilityContact — one per pantograph (its friction: the head's share)
+    pantographs : list of LumpedPantograph — one per pantograph, the leading one first
+        (stacked into one chain, :func:`~.train.stack_pantographs`, heads at ``self.heads``)
+    laws : list of CompatibilityContact or PenaltyContact — one per pantograph (its friction:
+        the head's share)
     offsets : (k,) [m] — each pantograph's distance behind the leading one
-    heads : (k,) int — each head's index in the stacked chain
     damping : Damping — the config's (``rayleigh`` or ``viscous``)
     speed [m/s], time_step [s] (the record step), x_start, x_end [m] (the leading head)
     substeps : int or "auto"
@@ -138,15 +141,17 @@ class CentralDifferenceSolver:
 
     name = "central-difference"
     integrator = "central-difference"
+    #: the config's name for its sub-steps (``simulation.explicit_substeps``; results'
+    #: settings ``explicit_substeps``, ``explicit_stable_step_s``)
+    substep_kind = "explicit"
     chunk = 500
 
     def __init__(
         self,
         structure: Structure,
-        pantograph,
+        pantographs,
         laws,
         offsets,
-        heads,
         damping,
         *,
         speed: float,
@@ -171,16 +176,17 @@ class CentralDifferenceSolver:
                 "'viscous' damping (modal damping is defined on modes only)"
             )
         self.structure = structure
-        self.pan = pantograph
+        self.pans = list(pantographs)
+        self.pan = pantograph = stack_pantographs(self.pans) if len(self.pans) > 1 else self.pans[0]
         self.laws = list(laws)
         self.offsets = np.asarray(offsets, dtype=float)
-        self.heads = np.asarray(heads, dtype=np.int64)
+        self.heads = np.asarray(head_indices(self.pans), dtype=np.int64)
         self.k = len(self.laws)
         self.v = float(speed)
         self.dt = float(time_step)
         self.x_start = float(x_start)
         self.t_end = (x_end - x_start) / self.v
-        self.counters = dict.fromkeys(COUNTERS, 0)
+        self.counters = dict.fromkeys(COUNTER_NAMES, 0)
         self.max_constraint_error = 0.0
         self.impulse_total = np.zeros(self.k) if self.k > 1 else 0.0
         self.force_integral = np.zeros(self.k) if self.k > 1 else 0.0
@@ -257,14 +263,7 @@ class CentralDifferenceSolver:
         line_step, self.omega_max = stable_step(
             ml_full[f], cat.K[f][:, f], c_full[f], self._rayleigh_beta, *extra
         )
-        pan_step = min(
-            pantograph_stable_step(
-                pantograph.mass[b],
-                pantograph.stiffness[np.ix_(b, b)],
-                pantograph.damping[np.ix_(b, b)],
-            )
-            for b in self._blocks()
-        )
+        pan_step = min(pantograph_stable_step(p.mass, p.stiffness, p.damping) for p in self.pans)
         self.stable_step = float(min(line_step, pan_step))
         if substeps == "auto":
             self.substeps = max(1, int(np.ceil(self.dt / (SAFETY * self.stable_step) - 1e-9)))
@@ -293,10 +292,6 @@ class CentralDifferenceSolver:
         )
         return float(per_element.max() + heads)
 
-    def _blocks(self):
-        ends = list(self.heads[1:]) + [self.pan.n]
-        return [np.arange(a, b) for a, b in zip(self.heads, ends, strict=True)]
-
     # -- the run ---------------------------------------------------------------------------
     def initial_state(self):
         """(X, V, y, yd, lam, elem, t, fint, contact): the line at rest in its static shape,
@@ -309,13 +304,13 @@ class CentralDifferenceSolver:
         lam = np.zeros(self.k)
         xs = st.cat.mesh.x
         elem = np.zeros(self.k, dtype=np.int64)
-        for j, (b, law) in enumerate(zip(self._blocks(), self.laws, strict=True)):
+        for j, (pan, law) in enumerate(zip(self.pans, self.laws, strict=True)):
             x = self.x_start - self.offsets[j]
             wp = st.wire_point(x)
-            block = _chain(self.pan, b)
-            y[b], f0 = block.static_position(wp.zs)
+            b = slice(self.heads[j], self.heads[j] + pan.n)
+            y[b], f0 = pan.static_position(wp.zs)
             if not self.penalty:
-                yd[b[0]] = self.v * wp.zs1
+                yd[self.heads[j]] = self.v * wp.zs1
                 lam[j] = f0 / law.head_share
             elem[j] = min(max(int(np.searchsorted(xs, x, side="right")) - 1, 0), len(xs) - 2)
         contact = np.full(self.k, not self.penalty)
@@ -350,7 +345,7 @@ class CentralDifferenceSolver:
                 float(self.penalty),
             ]
         )
-        counters = np.zeros(len(COUNTERS), dtype=np.int64)
+        counters = np.zeros(len(COUNTER_NAMES), dtype=np.int64)
         err = np.zeros(4)
         step = 1
         with threadpool_limits(limits=1, user_api="blas"), flushed_subnormals():
@@ -385,7 +380,7 @@ class CentralDifferenceSolver:
         return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, count
 
     def _collect(self, counters, state) -> None:
-        for i, name in enumerate(COUNTERS):
+        for i, name in enumerate(COUNTER_NAMES):
             self.counters[name] = int(counters[i])
         fint = state[7]
         self.force_integral = fint.copy() if self.k > 1 else float(fint[0])
@@ -403,16 +398,3 @@ class CentralDifferenceSolver:
                 f"runaway at t = {t:.4f} s: pantograph head {y0:.2f} m from its working "
                 "height; the run is unstable (raise simulation.explicit_substeps)"
             )
-
-
-def _chain(pan, block):
-    """One pantograph of a stacked chain, as a LumpedPantograph."""
-    from ..pantograph.lumped import LumpedPantograph
-
-    return LumpedPantograph(
-        mass=pan.mass[block],
-        stiffness=pan.stiffness[np.ix_(block, block)],
-        damping=pan.damping[np.ix_(block, block)],
-        force=pan.force[block],
-        static_uplift_force=pan.static_uplift_force,
-    )

@@ -347,6 +347,10 @@ class RK4Solver(Solver):
     sub-step ``time_step / substeps``.
     """
 
+    #: the config's name for its sub-steps: ``simulation.rk4_substeps`` (results' settings
+    #: ``rk4_substeps``, ``rk4_stable_step_s``)
+    substep_kind = "rk4"
+
     name = "rk4"
 
     def __init__(self, *args, substeps: int | str = "auto", **kwargs):

@@ -227,15 +227,13 @@ def _explicit(cfg: ModelConfig, cat: Catenary, pans, contacts, offsets, common) 
     Imported here, not at the top: importing the compiled kernels' module decorates them,
     which must happen inside the command's warning handling (a read-only install's note)."""
     from .explicit import CentralDifferenceSolver
-    from .train import head_indices, stack_pantographs
 
     st = fe_structure(cat, cfg.damping)
     solver = CentralDifferenceSolver(
         st,
-        stack_pantographs(pans) if len(pans) > 1 else pans[0],
+        pans,
         contacts,
         offsets,
-        head_indices(pans),
         cfg.damping,
         substeps=cfg.simulation.explicit_substeps,
         **common,

@@ -43,23 +43,12 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import entry, kernel
+from .layout import _LOSSES, _MAXSLACK, _NODES, _REGAINS, _STEPS, BLOWUP_STATE, RUNAWAY
 
-#: error codes (err[0]); err[1] the time [s], err[2] the head's displacement [m]; err[3] is
-#: the largest gap [m] left between a held head and the wire (round-off)
-OK, BLOWUP_STATE, RUNAWAY = 0, 2, 3
-
-#: counters, in the order of Solver.counters (dropper iterations, unsettled active sets and
-#: chattering steps do not occur in this loop: 0)
-COUNTERS = (
-    "steps",
-    "contact_losses",
-    "contact_regains",
-    "dropper_iterations",
-    "max_slack_droppers",
-    "active_set_unsettled",
-    "chatter_steps",
-    "node_crossings",
-)
+#: err[0] an error code of :mod:`.layout` (OK, BLOWUP_STATE, RUNAWAY), err[1] the time [s],
+#: err[2] the head's displacement [m]; err[3] the largest gap [m] left between a held head and
+#: the wire (round-off). The counters are :data:`.layout.COUNTER_NAMES` (dropper iterations,
+#: unsettled active sets and chattering steps do not occur in this loop: 0).
 
 
 @kernel
@@ -122,8 +111,22 @@ def _element(xs, x, e, counters):
     N = xs.shape[0]
     while e < N - 2 and xs[e + 1] <= x:
         e += 1
-        counters[7] += 1
+        counters[_NODES] += 1
     return e
+
+
+@kernel
+def _account(j, force, contact, lam, fint, counters, h):
+    """Head j's sub-step ends with the contact force ``force`` [N] (0: in flight): its force,
+    its contact state, a loss or regain counted, its force integral [N s]."""
+    held = force > 0.0
+    if held and not contact[j]:
+        counters[_REGAINS] += 1
+    elif contact[j] and not held:
+        counters[_LOSSES] += 1
+    contact[j] = held
+    lam[j] = force
+    fint[j] += h * force
 
 
 @kernel
@@ -178,8 +181,8 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
     for k in range(k0, k1):
         for _ in range(n_sub):
             slack = internal_forces(X, V, W, F, coef, kg, cd, beta, N, Bp, Bi, Bd, k_t, e0, rho)
-            if slack > counters[4]:
-                counters[4] = slack
+            if slack > counters[_MAXSLACK]:
+                counters[_MAXSLACK] = slack
             for a in range(n_p):
                 f = Fp[a]
                 for b in range(n_p):
@@ -206,16 +209,7 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
                         F[i0 + 1] -= fc * n2
                         F[i1 + 1] -= fc * n3
                         fp[hd] -= share[j] * fc
-                        lam[j] = fc
-                        if not contact[j]:
-                            counters[2] += 1
-                        contact[j] = True
-                    else:
-                        lam[j] = 0.0
-                        if contact[j]:
-                            counters[1] += 1
-                        contact[j] = False
-                    fint[j] += h * lam[j]
+                    _account(j, max(fc, 0.0), contact, lam, fint, counters, h)
             for j in range(n4):
                 V[j] -= h * F[j] * inv_m[j]
                 X[j] += h * V[j]
@@ -236,6 +230,7 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
                 wz = n0 * X[i0] + n1 * X[i1] + n2 * X[i0 + 1] + n3 * X[i1 + 1]
                 hd = heads[j]
                 g = y[hd] - zs - wz
+                force = 0.0
                 if g >= 0.0:
                     m0 = share[j] / mp[hd]
                     S = (
@@ -245,8 +240,8 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
                         + n3 * n3 * inv_m[i1 + 1]
                         + m0
                     )
-                    lam[j] = g / (h2 * S)
-                    p = h * lam[j]
+                    force = g / (h2 * S)
+                    p = h * force
                     V[i0] += p * n0 * inv_m[i0]
                     V[i1] += p * n1 * inv_m[i1]
                     V[i0 + 1] += p * n2 * inv_m[i0 + 1]
@@ -260,16 +255,8 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
                     # what the correction left of the gap: round-off (Solver's constraint error)
                     wz = n0 * X[i0] + n1 * X[i1] + n2 * X[i0 + 1] + n3 * X[i1 + 1]
                     err[3] = max(err[3], abs(y[hd] - zs - wz))
-                    if not contact[j]:
-                        counters[2] += 1
-                    contact[j] = True
-                else:
-                    lam[j] = 0.0
-                    if contact[j]:
-                        counters[1] += 1
-                    contact[j] = False
-                fint[j] += h * lam[j]
-        counters[0] += 1
+                _account(j, force, contact, lam, fint, counters, h)
+        counters[_STEPS] += 1
         rec_t[k] = tk[0]
         for j in range(n_h):
             rec_f[k, j] = lam[j]
