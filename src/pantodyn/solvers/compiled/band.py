@@ -3,8 +3,8 @@
 M, C, K are held in LAPACK's upper band form (a modal matrix is a band of width 0): products
 by :func:`_band_mv`, the banded Cholesky factorisation :func:`banded_cholesky` and solve
 :func:`banded_solve` (for a band of 0 the elementwise product with the inverse diagonal, to
-the last bit what the modal loop always did); row operators (droppers, supports) dense (modal,
-one BLAS product) or CSR (FE); and the small vector helpers of the loop. Shapes: n the
+the last bit what the modal loop always did); row operators (droppers, supports) dense (modal)
+or CSR (FE); and the small vector helpers of the loop. Shapes: n the
 structure's coordinates, u the band's half width.
 """
 
@@ -66,6 +66,65 @@ def _small_mv(A, x):
             acc += A[i, j] * x[j]
         out[i] = acc
     return out
+
+
+@kernel
+def _rows_dot(A, x):
+    """A @ x for a dense (k, m) A, a vectorised dot product per row (numba's np.dot is BLAS'
+    gemv behind several modules of checks to compile; for the few rows here, or the droppers'
+    rows of a modal basis, memory-bound either way)."""
+    out = np.empty(A.shape[0])
+    for i in range(A.shape[0]):
+        out[i] = _dot(A[i], x)
+    return out
+
+
+@kernel
+def _rows_t_dot(A, u):
+    """A.T @ u (m,) for a dense (k, m) A with k small: k passes over the rows."""
+    out = np.zeros(A.shape[1])
+    for j in range(A.shape[0]):
+        uj, Aj = u[j], A[j]
+        for i in range(A.shape[1]):
+            out[i] += uj * Aj[i]
+    return out
+
+
+@kernel
+def _small_inv(A):
+    """The inverse of a small square matrix (k of a few: the slack droppers' Woodbury
+    capacitance I + W^T Z, the pantograph's block) by Gauss-Jordan elimination with partial
+    pivoting (numba's np.linalg.inv is LAPACK's getrf/getri behind modules of checks and
+    messages that cost seconds to compile; for k of a few the loops are also quicker).
+    A singular matrix gives inf or NaN entries, which the step's finiteness check reports."""
+    k = A.shape[0]
+    a = np.empty((k, k))
+    inv = np.zeros((k, k))
+    for i in range(k):
+        inv[i, i] = 1.0
+        for j in range(k):
+            a[i, j] = A[i, j]
+    for c in range(k):
+        p = c
+        for r in range(c + 1, k):
+            if abs(a[r, c]) > abs(a[p, c]):
+                p = r
+        if p != c:
+            for j in range(k):
+                a[c, j], a[p, j] = a[p, j], a[c, j]
+                inv[c, j], inv[p, j] = inv[p, j], inv[c, j]
+        d = 1.0 / a[c, c]
+        for j in range(k):
+            a[c, j] *= d
+            inv[c, j] *= d
+        for r in range(k):
+            if r != c:
+                f = a[r, c]
+                if f != 0.0:
+                    for j in range(k):
+                        a[r, j] -= f * a[c, j]
+                        inv[r, j] -= f * inv[c, j]
+    return inv
 
 
 @inlined
@@ -184,10 +243,10 @@ def _band_mv(ab, x):
 
 @kernel
 def _rows_times(dense, indptr, indices, data, x):
-    """A @ x for a row operator given dense (modal: ``dense`` (k, m), one BLAS call; no CSR
-    form, ``indptr`` empty) or in CSR form (FE)."""
+    """A @ x for a row operator given dense (modal: ``dense`` (k, m), a dot product per row;
+    no CSR form, ``indptr`` empty) or in CSR form (FE)."""
     if indptr.shape[0] == 0:
-        return np.dot(dense, x)
+        return _rows_dot(dense, x)
     return _csr_mv(indptr, indices, data, x)
 
 

@@ -13,7 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _any, _band_mv, _equal, _is_finite, _small_mv, banded_solve
+from .band import (
+    _any,
+    _band_mv,
+    _dot,
+    _equal,
+    _is_finite,
+    _rows_dot,
+    _rows_t_dot,
+    _small_mv,
+    banded_solve,
+)
 from .droppers import (
     _dropper_slack,
     _row_dot,
@@ -242,16 +252,16 @@ def _step_contact(st, h, element, M, W, par, ipar):
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
-            u0 = np.dot(S_inv, _wt_times(slack, kslack, Wt, x0_s, B, Bp, Bj, Bv))
-            u1 = np.dot(S_inv, _wt_times(slack, kslack, Wt, x1_s, B, Bp, Bj, Bv))
+            u0 = _small_mv(S_inv, _wt_times(slack, kslack, Wt, x0_s, B, Bp, Bj, Bv))
+            u1 = _small_mv(S_inv, _wt_times(slack, kslack, Wt, x1_s, B, Bp, Bj, Bv))
             if sparse:
                 cZ = np.empty(Z.shape[0])
                 for j in range(Z.shape[0]):
                     cZ[j] = _reader_dot(c_s, Z[j], rows, sparse)
             else:
-                cZ = np.dot(Z, c_s)
-            lam = (d1 - (cx0 - np.dot(cZ, u0))) / (cx1 - np.dot(cZ, u1))
-            corr = np.dot(Z.T, u0 + lam * u1)
+                cZ = _rows_dot(Z, c_s)
+            lam = (d1 - (cx0 - _dot(cZ, u0))) / (cx1 - _dot(cZ, u1))
+            corr = _rows_t_dot(Z, u0 + lam * u1)
             for i in range(m):
                 Q_s[i] = x0_s[i] + lam * x1_s[i] - corr[i]
         else:

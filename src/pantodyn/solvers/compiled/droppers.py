@@ -10,7 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _count, _dot, _equal, _rows_times, _scaled_dot, banded_solve
+from .band import (
+    _copy,
+    _count,
+    _dot,
+    _equal,
+    _rows_dot,
+    _rows_times,
+    _scaled_dot,
+    _small_inv,
+    banded_solve,
+)
 from .jit import inlined, kernel
 
 
@@ -40,9 +50,9 @@ def _row_sub(y, c, i, B, Bp, Bj, Bv):
 @kernel
 def _wt_times(slack, kslack, Wt, x, B, Bp, Bj, Bv):
     """Wt x (k,) for the Woodbury pieces' Wt (k, m) = k_i B_i of the slack droppers, in their
-    order: modal, one BLAS product; FE, the CSR rows."""
+    order: modal, a dot product per row; FE, the CSR rows."""
     if Bp.shape[0] == 0:
-        return np.dot(Wt, x)
+        return _rows_dot(Wt, x)
     out = np.empty(Wt.shape[0])
     j = 0
     for i in range(slack.shape[0]):
@@ -73,11 +83,11 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
         for q in range(Bi.shape[0]):
             Wtj[q] = ki * Bi[q]
         j += 1
-    S = np.dot(Wt, Z.T)
-    for i in range(k):  # I + Wt Z^T, elementwise as np.eye(k) + ... would
+    S = np.empty((k, k))
+    for i in range(k):  # I + Wt Z^T
         for q in range(k):
-            S[i, q] = (1.0 if i == q else 0.0) + S[i, q]
-    S_inv = np.ascontiguousarray(np.linalg.inv(S))
+            S[i, q] = (1.0 if i == q else 0.0) + _dot(Wt[i], Z[q])
+    S_inv = _small_inv(S)
     if regular:
         _copy(Sc[: k * k], S.reshape(k * k))
         _copy(Sinvc[: k * k], S_inv.reshape(k * k))
@@ -90,8 +100,8 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
 
 @kernel
 def _dropper_slack(s, e0, B, Bp, Bj, Bv):
-    """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, one
-    BLAS product (n_droppers, m) by m, the largest single cost of a step; FE, sparse (B's
+    """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, a dense
+    product (n_droppers, m) by m, the largest single cost of a step; FE, sparse (B's
     CSR form ``Bp, Bj, Bv``)."""
     return (e0 + _rows_times(B, Bp, Bj, Bv, s)) < 0.0
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _any, _band_mv, _equal, _is_finite, _small_mv, banded_solve
+from .band import _any, _band_mv, _equal, _is_finite, _rows_t_dot, _small_mv, banded_solve
 from .droppers import (
     _dropper_slack,
     _row_dot,
@@ -130,7 +130,8 @@ def _step_free(st, h, M, W, par, ipar):
             Z, Wt, S, S_inv = _slack_system(
                 slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
             )
-            corr = np.dot(Z.T, np.linalg.solve(S, _wt_times(slack, kslack, Wt, Q_s, B, Bp, Bj, Bv)))
+            u = _small_mv(S_inv, _wt_times(slack, kslack, Wt, Q_s, B, Bp, Bj, Bv))
+            corr = _rows_t_dot(Z, u)
             for i in range(m):
                 Q_s[i] -= corr[i]
         new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _small_mv, banded_cholesky_of_sum
+from .band import _band_mv, _small_inv, _small_mv, banded_cholesky_of_sum
 from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (
@@ -64,7 +64,7 @@ def _regular_or(h, dt, M, a0, a1):
         for j in range(n_p):
             A_p[i, j] = pk[i, j] + a0 * (pm[i] if i == j else 0.0) + a1 * pc[i, j]
     fac = banded_cholesky_of_sum(M[_ABK], M[_ABM], M[_ABC], a0, a1)
-    return fac, np.ascontiguousarray(np.linalg.inv(A_p))
+    return fac, _small_inv(A_p)
 
 
 @kernel
