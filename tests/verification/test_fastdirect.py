@@ -19,7 +19,7 @@ import warnings
 
 # numba is a dependency and these tests are the compiled loop's: without it they must fail,
 # not skip (a missing numba would otherwise pass CI with every run on the Python loop)
-import numba  # noqa: F401
+import numba
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -295,6 +295,40 @@ def test_a_diagonal_band_is_the_elementwise_solve():
     assert np.array_equal(band._band_mv(d[None, :], b), d * b)
     A = sp.diags(d).tocsr()
     assert np.array_equal(A @ b, band._band_mv(d[None, :], b))
+
+
+@numba.njit
+def _small_kernels(A, x, u):
+    """The loop's small dense kernels called from compiled code (they have no Python
+    wrapper of their own)."""
+    return band._small_inv(A), band._rows_dot(A, x), band._rows_t_dot(A, u)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 5, 8])
+def test_small_dense_kernels_are_numpys(k):
+    """The slack droppers' Woodbury capacitance and the pantograph block are inverted by
+    Gauss-Jordan with partial pivoting: against LAPACK's inverse (both backward stable: they
+    differ by cond(A) EPS times a modest factor), on a matrix that needs row exchanges (a
+    permutation of a well-conditioned one, zero diagonal first); the row products against
+    numpy's."""
+    rng = np.random.default_rng(10 + k)
+    A = np.eye(k) + 0.3 * rng.standard_normal((k, k))
+    A = A[np.roll(np.arange(k), 1)]  # rows rolled: the pivots are off the diagonal
+    x, u = rng.standard_normal(k), rng.standard_normal(k)
+    inv, Ax, Atu = _small_kernels(A, x, u)
+    ref = np.linalg.inv(A)
+    cond = np.linalg.cond(A)
+    assert np.max(np.abs(inv - ref)) <= 1e2 * cond * EPS * np.max(np.abs(ref))
+    assert np.max(np.abs(inv @ A - np.eye(k))) <= 1e2 * cond * EPS
+    assert np.allclose(Ax, A @ x, rtol=0.0, atol=1e2 * EPS * np.abs(A).sum(axis=1).max())
+    assert np.allclose(Atu, A.T @ u, rtol=0.0, atol=1e2 * EPS * np.abs(A).sum(axis=0).max())
+
+
+def test_a_singular_small_matrix_gives_non_finite_entries():
+    """A singular capacitance is not silently inverted: its entries are inf or NaN, which the
+    step's finiteness check reports as a blow-up."""
+    inv, _, _ = _small_kernels(np.ones((2, 2)), np.zeros(2), np.zeros(2))
+    assert not np.all(np.isfinite(inv))
 
 
 @pytest.mark.skipif(not fpenv.SUPPORTED, reason="subnormals are flushed on x86-64 only")

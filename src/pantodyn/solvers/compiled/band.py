@@ -113,7 +113,8 @@ def _small_inv(A):
             for j in range(k):
                 a[c, j], a[p, j] = a[p, j], a[c, j]
                 inv[c, j], inv[p, j] = inv[p, j], inv[c, j]
-        d = 1.0 / a[c, c]
+        piv = a[c, c]
+        d = 1.0 / piv if piv != 0.0 else np.inf  # singular: inf and NaN entries, no raise
         for j in range(k):
             a[c, j] *= d
             inv[c, j] *= d
