@@ -16,7 +16,19 @@ What costs compile time in numba (0.68, measured on this loop):
   block with its whole scope (quadratic): the big inlined pieces are inlined at one place, one
   level deep, and small ones take the few arrays or numbers they need;
 - every kernel Python can call carries CPython and C wrappers unboxing its arguments (for a
-  small kernel taking the model tuple, most of its code).
+  small kernel taking the model tuple, most of its code);
+- numba's ``np.linalg`` and ``np.dot`` are LAPACK and BLAS calls behind several modules of
+  checks and error messages (``np.linalg.solve`` 2.5 s, ``inv`` 0.7 s, ``np.dot`` 1.6 s of
+  the first run, linked into the loop's module as well): the loop's small dense algebra
+  (the slack droppers' Woodbury capacitance, the pantograph block) is loops instead
+  (:func:`~.band._small_inv`, :func:`~.band._rows_dot`, :func:`~.band._rows_t_dot`), which
+  took the first run's compile from 30.3 to 26.5 s on this machine.
+
+What did not help (measured): passing a kernel only the arrays it reads instead of the model
+tuple (no change), numba's optimisation level 1 or 2 instead of 3 (within 1 s). Compiling
+only the integrator a run uses (HHT-alpha's branches or Newmark's, not both) would save
+about 2 s (the Newmark branches removed by hand: 24.3 s against 26.2 s); numba's literal
+dispatch on the integrator (``numba.literally``) to get it compiled 77 s instead: not done.
 
 Hence:
 
