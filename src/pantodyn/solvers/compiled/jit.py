@@ -39,7 +39,9 @@ Hence:
   or the tests call): cached, with the CPython wrapper only;
 - :func:`reduction_kernel` — a :data:`kernel` with fastmath flags (:mod:`.band`'s reductions).
 
-None of this changes an operation: the kernels compute what they did, to the last bit.
+None of this changes an operation, with one exception: the small dense algebra of the loops
+below sums in another order than LAPACK and BLAS did (round-off: the main job's statistics
+moved by at most 3.9e-10 of their value).
 
 The cache is numba's: beside the package (``__pycache__``), else in ``NUMBA_CACHE_DIR``, else
 in the user's cache folder (``~/.cache/numba``). Where none of them is writable (a read-only
