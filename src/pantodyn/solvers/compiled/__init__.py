@@ -43,9 +43,10 @@ operations; sums and products in another order: vectorised reductions, band agai
 products, loops against LAPACK's substitutions).
 
 numba caches every kernel beside its module (``cache=True``) and invalidates a kernel's cache
-when *its own* file changes, not when a kernel it calls (inlined, from another module) does:
-after editing a kernel module, delete ``solvers/compiled/__pycache__`` (or the folder named by
-``NUMBA_CACHE_DIR``) so that its callers are compiled afresh.
+when *its own* file changes, not when a kernel it calls (inlined, from another module) does;
+the cache folder therefore carries a stamp of this package's sources, and its numba files are
+deleted where the stamp does not match (:func:`~.jit.clear_if_stale`): after an edit or an
+upgrade the loop compiles afresh.
 
 The first run after an install compiles the loop (about half a minute; the module layout that
 keeps it there is :mod:`.jit`'s docstring; ``benchmarks/bench_first_run.py`` measures it).

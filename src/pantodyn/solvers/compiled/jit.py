@@ -48,11 +48,23 @@ in the user's cache folder (``~/.cache/numba``). Where none of them is writable 
 install run by a user without a writable home), numba refuses to decorate a cached kernel;
 the kernels are then compiled without a cache, in memory, on every run, with one
 :class:`JitCacheUnavailable` warning.
+
+numba invalidates a kernel's cache when *its own* file changes, not when a function inlined
+into it from another file does (the steps inlined into the loop): an edit of
+``contact_step.py``, or an upgrade that leaves the old cache files beside the new package
+(pip does not remove them), would run the old compiled loop with no sign of it. So the cache
+folder carries a stamp, the SHA-256 of this package's sources (:func:`sources_digest`); where
+it does not match, numba's files there are deleted before any kernel is loaded
+(:func:`clear_if_stale`) and the kernels compile afresh.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 import warnings
+from pathlib import Path
 
 import numba
 
@@ -67,6 +79,63 @@ class JitCacheUnavailable(Note):
     every run. The command line shows it as one ``note:`` line."""
 
 
+#: the stamp file in a cache folder: the sources' digest its numba files were compiled from
+STAMP = "pantodyn-sources.sha256"
+
+#: the cache folders checked in this process
+_checked: set[str] = set()
+
+
+def sources_digest() -> str:
+    """SHA-256 (hex) of this package's sources: every ``.py`` file of its folder, by name and
+    content (a change anywhere may reach the loop through an inlined function)."""
+    h = hashlib.sha256()
+    for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def clear_if_stale(folder: Path, digest: str) -> bool:
+    """Delete numba's cache files (``*.nbi``, ``*.nbc``) in ``folder`` unless its stamp is
+    ``digest``, then write the stamp (atomically); returns whether files were deleted. A folder
+    that cannot be written is left as it is (numba then finds its own way: it recompiles what
+    it cannot load)."""
+    stamp = folder / STAMP
+    try:
+        if stamp.read_text().strip() == digest:
+            return False
+    except OSError:
+        pass
+    deleted = False
+    try:
+        for f in folder.iterdir():
+            if f.suffix in (".nbi", ".nbc"):
+                f.unlink(missing_ok=True)
+                deleted = True
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=STAMP + ".")
+        with os.fdopen(fd, "w") as out:
+            out.write(digest + "\n")
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+    return deleted
+
+
+def _check_cache_folder(dispatcher) -> None:
+    """:func:`clear_if_stale` on the cache folder numba chose for ``dispatcher``, once per
+    folder and process (before any kernel of it is loaded: they load at their first call)."""
+    cache = getattr(dispatcher, "_cache", None)
+    folder = getattr(cache, "cache_path", None)
+    if folder is None or folder in _checked:
+        return
+    _checked.add(folder)
+    try:  # numba made it when it chose it; a stamp in a folder of its own from the start
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return
+    clear_if_stale(Path(folder), sources_digest())
+
+
 def _cached(**options):
     """``numba.njit(cache=True, **options)``, or without the cache where numba finds no
     writable folder for it."""
@@ -76,7 +145,9 @@ def _cached(**options):
         global uncached
         if uncached is None:
             try:
-                return with_cache(function)
+                dispatcher = with_cache(function)
+                _check_cache_folder(dispatcher)
+                return dispatcher
             except RuntimeError as exc:  # "cannot cache function ...: no locator available"
                 if "cannot cache" not in str(exc):
                     raise
