@@ -1,8 +1,8 @@
 """The IMEX model tuple's extra entries (after the 26 of compiled.layout) and params."""
 # the messenger's coupling and own operators
 (
-    _KCM_P, _KCM_J, _KCM_V,  # K_cm (m_c, m_m) CSR: the droppers' messenger ends on the contact wire
-    _KMC_P, _KMC_J, _KMC_V,  # K_mc (m_m, m_c) CSR
+    _KCM_P, _KCM_J, _KCM_V,  # K_cm (m_c, m_m) COO (rows, cols, values): the droppers' messenger ends on the contact wire
+    _KMC_P, _KMC_J, _KMC_V,  # K_mc (m_m, m_c) COO
     _ABKMM,                  # K_mm upper band (messenger-local order)
     _ML,                     # lumped mass of the messenger's free DOFs
     _BM_P, _BM_J, _BM_V,     # B_m (n_d, m_m) CSR: the droppers' messenger ends

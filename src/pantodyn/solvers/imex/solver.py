@@ -34,6 +34,15 @@ def rayleigh_of(st, ic, im):
     return float(alpha), float(beta)
 
 
+def _coo(A):
+    A = sp.coo_matrix(A)
+    return (
+        np.ascontiguousarray(A.row, dtype=np.int64),
+        np.ascontiguousarray(A.col, dtype=np.int64),
+        np.ascontiguousarray(A.data, dtype=float),
+    )
+
+
 class ImexSolver(FastNewmarkSolver):
     """The IMEX prototype (the compiled direct-newmark solver's interface)."""
 
@@ -106,10 +115,10 @@ class ImexSolver(FastNewmarkSolver):
             *_dense_or_csr(sr[:, ic], mc),
             banded_cholesky(abK + a0 * abM + a1 * abC),
             f(np.linalg.inv(A_p)),
-            *_csr(Kcm),
-            *_csr(Kmc),
+            *_coo(Kcm),
+            *_coo(Kmc),
             abKmm,
-            f(ml),
+            f(1.0 / ml),  # the inverse lumped mass
             *_csr(B_m),
         )
 

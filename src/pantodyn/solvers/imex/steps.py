@@ -82,25 +82,17 @@ from .layout import (
 
 # -- the messenger ---------------------------------------------------------------------------
 @kernel
-def _mess_predict(dm, vm, am, h):
-    """Explicit Newmark (beta 0, gamma 1/2) predictor: d_{n+1}, and v~ = v + h/2 a."""
+def _mess_predict(dm, vm, am, h, b):
+    """Explicit Newmark (beta 0, gamma 1/2) predictor: d_{n+1}, v~ = v + h/2 a, and
+    d_{n+1} + beta_R v~ (what K_mm multiplies: stiffness and Rayleigh beta damping)."""
     n = dm.shape[0]
-    dm1, vt = np.empty(n), np.empty(n)
+    dm1, vt, xb = np.empty(n), np.empty(n), np.empty(n)
     hh, h2 = 0.5 * h * h, 0.5 * h
     for i in range(n):
-        dm1[i] = dm[i] + h * vm[i] + hh * am[i]
-        vt[i] = vm[i] + h2 * am[i]
-    return dm1, vt
-
-
-@kernel
-def _mess_correct(vt, am1, h):
-    n = vt.shape[0]
-    vm1 = np.empty(n)
-    h2 = 0.5 * h
-    for i in range(n):
-        vm1[i] = vt[i] + h2 * am1[i]
-    return vm1
+        d = dm[i] + h * vm[i] + hh * am[i]
+        v = vm[i] + h2 * am[i]
+        dm1[i], vt[i], xb[i] = d, v, d + b * v
+    return dm1, vt, xb
 
 
 @kernel
@@ -114,33 +106,25 @@ def _e0_of(dm, e0, Mp, Mj, Mv):
 
 
 @kernel
-def _coupling(dm, vm, b, Kp, Kj, Kv):
-    """K_cm (dm + beta vm): the messenger's stiffness and Rayleigh-beta forces on the
-    contact wire through the taut droppers (m_c,)."""
-    n = dm.shape[0]
-    x = np.empty(n)
-    for i in range(n):
-        x[i] = dm[i] + b * vm[i]
-    return _csr_mv(Kp, Kj, Kv, x)
+def _coupling_sub(out, dm, vm, b, scale, Kr, Kc, Kv):
+    """out -= scale K_cm (dm + beta vm) in place, over K_cm's entries (the droppers' messenger
+    ends on the contact wire: a few per dropper; COO rows Kr, columns Kc, values Kv)."""
+    for q in range(Kr.shape[0]):
+        j = Kc[q]
+        out[Kr[q]] -= scale * (Kv[q] * (dm[j] + b * vm[j]))
 
 
 @kernel
-def _mess_acc(dm, vt, s, sd, slack, e0_eff, M, par):
-    """The messenger's acceleration from the forces at t_{n+1}: K_mm dm, K_mc s, the slack
-    droppers' change (with the contact wire's s and the slack set the implicit step settled),
-    Rayleigh damping on the predicted velocity (alpha M_l + beta K_mm, beta K_mc sd), over the
-    lumped mass."""
-    n, mc = dm.shape[0], s.shape[0]
+def _mess_acc(xb, vt, s, sd, slack, e0_eff, h, M, par):
+    """The messenger's acceleration from the forces at t_{n+1}: K_mm (dm + beta v~), K_mc
+    (s + beta sd), the slack droppers' change (with the contact wire's s and the slack set the
+    implicit step settled), alpha M_l v~, over the lumped mass (M[_ML] holds its inverse);
+    and the corrected velocity v~ + h/2 a. Returns (a, v)."""
+    n = xb.shape[0]
     b, a = par[_RB], par[_RA]
-    x = np.empty(n)
-    for i in range(n):
-        x[i] = dm[i] + b * vt[i]
-    f = _band_mv(M[_ABKMM], x)
-    xc = np.empty(mc)
-    for i in range(mc):
-        xc[i] = s[i] + b * sd[i]
-    g = _csr_mv(M[_KMC_P], M[_KMC_J], M[_KMC_V], xc)
-    ML = M[_ML]
+    f = _band_mv(M[_ABKMM], xb)
+    _coupling_sub(f, s, sd, b, -1.0, M[_KMC_P], M[_KMC_J], M[_KMC_V])  # f += K_mc (s + b sd)
+    iml = M[_ML]
     B, Bp, Bj, Bv = M[_B], M[_BP], M[_BJ], M[_BV]
     Mp, Mj, Mv = M[_BM_P], M[_BM_J], M[_BM_V]
     kslack = M[_KSLACK]
@@ -149,10 +133,13 @@ def _mess_acc(dm, vt, s, sd, slack, e0_eff, M, par):
             c = kslack[i] * (_row_dot(i, s, 1.0, B, Bp, Bj, Bv) + e0_eff[i])
             for q in range(Mp[i], Mp[i + 1]):
                 f[Mj[q]] += c * Mv[q]
-    am = np.empty(n)
+    am, vm = np.empty(n), np.empty(n)
+    h2 = 0.5 * h
     for i in range(n):
-        am[i] = -(f[i] + g[i] + a * ML[i] * vt[i]) / ML[i]
-    return am
+        acc = -f[i] * iml[i] - a * vt[i]
+        am[i] = acc
+        vm[i] = vt[i] + h2 * acc
+    return am, vm
 
 
 # -- HHT's previous-step forces with the messenger's elongation ------------------------------
@@ -189,14 +176,14 @@ def _acc_free(st, M, par):
     pk, pf, invMp, B = M[_PK], M[_PF], M[_INVMP], M[_B]
     kslack = M[_KSLACK]
     e0 = _e0_of(dm, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
-    p = _coupling(dm, vm, par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V])
     m = s.shape[0]
     rhs_s = np.zeros(m)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     for i in range(m):
-        rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i] - p[i]
+        rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
+    _coupling_sub(rhs_s, dm, vm, par[_RB], 1.0, M[_KCM_P], M[_KCM_J], M[_KCM_V])
     for i in range(slack.shape[0]):
         if slack[i]:
             c = _row_dot(i, s, kslack[i], B, Bp, Bj, Bv)
@@ -216,7 +203,6 @@ def _acc_contact(st, element, M, W, par):
     pk, pf, invMp, gp = M[_PK], M[_PF], M[_INVMP], M[_GP]
     B, kslack = M[_B], M[_KSLACK]
     e0 = _e0_of(dm, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
-    p = _coupling(dm, vm, par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V])
     wval, w = W[3], W[4]
     v = par[_V]
     _wire_at(par[_X0] + v * t, element, M, W)
@@ -226,7 +212,8 @@ def _acc_contact(st, element, M, W, par):
     Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     rhs_s = np.empty(m)
     for i in range(m):
-        rhs_s[i] = -Csd[i] - Ks[i] - p[i]
+        rhs_s[i] = -Csd[i] - Ks[i]
+    _coupling_sub(rhs_s, dm, vm, par[_RB], 1.0, M[_KCM_P], M[_KCM_J], M[_KCM_V])
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     for i in range(slack.shape[0]):
@@ -265,9 +252,8 @@ def _step_contact(st, h, element, M, W, par, ipar):
     t1 = t + h
     h = _step_length(h, dt)
     # the messenger, predicted; its load on the contact wire at t_{n+1} and t_n
-    dm1, vt = _mess_predict(dm, vm, am, h)
+    dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
     e0_1 = _e0_of(dm1, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
-    p1 = _coupling(dm1, vt, par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V])
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
@@ -303,7 +289,6 @@ def _step_contact(st, h, element, M, W, par, ipar):
     rhs_s = np.empty(m)
     if hht:
         e0_0 = _e0_of(dm, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
-        p0 = _coupling(dm, vm, par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V])
         vC = np.empty(m)
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
@@ -312,14 +297,16 @@ def _step_contact(st, h, element, M, W, par, ipar):
         r_s, r_p = _hht_forces_e(st, n0, rows, sparse, e0_0, M, par)
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
         for i in range(m):
-            rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * (r_s[i] + p0[i]) - p1[i]
+            rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
+        _coupling_sub(rhs_s, dm, vm, par[_RB], -wgt, M[_KCM_P], M[_KCM_J], M[_KCM_V])
     else:
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         for i in range(m):
-            rhs_s[i] = MhM[i] + ChC[i] - p1[i]
+            rhs_s[i] = MhM[i] + ChC[i]
+    _coupling_sub(rhs_s, dm1, vt, par[_RB], 1.0, M[_KCM_P], M[_KCM_J], M[_KCM_V])
     if h == dt:
         x1_s = _local_solve(
             fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP]
@@ -392,8 +379,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
     )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
-    am1 = _mess_acc(dm1, vt, Q_s, Qd_s, slack, e0_1, M, par)
-    vm1 = _mess_correct(vt, am1, h)
+    am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack, dm1, vm1, am1)
 
 
@@ -410,9 +396,8 @@ def _step_free(st, h, M, W, par, ipar):
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
-    dm1, vt = _mess_predict(dm, vm, am, h)
+    dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
     e0_1 = _e0_of(dm1, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
-    p1 = _coupling(dm1, vt, par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V])
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
     a0_m = a0 * kap if hht else a0
     fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
@@ -425,20 +410,21 @@ def _step_free(st, h, M, W, par, ipar):
     base = np.empty(m)
     if hht:
         e0_0 = _e0_of(dm, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
-        p0 = _coupling(dm, vm, par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V])
         r_s, r_p = _hht_forces_e(st, sd, W[12], M[_WIRE_ROWS].shape[0] == 0, e0_0, M, par)
         vC = np.empty(m)
         for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
         for i in range(m):
-            base[i] = kap * MhM[i] + (ChC[i] + wgt * (r_s[i] + p0[i])) - p1[i]
+            base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
+        _coupling_sub(base, dm, vm, par[_RB], -wgt, M[_KCM_P], M[_KCM_J], M[_KCM_V])
         rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
     else:
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         for i in range(m):
-            base[i] = MhM[i] + ChC[i] - p1[i]
+            base[i] = MhM[i] + ChC[i]
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+    _coupling_sub(base, dm1, vt, par[_RB], 1.0, M[_KCM_P], M[_KCM_J], M[_KCM_V])
     Q_p = _small_mv(inv_p, rhs_p)
     Qdd_p = a0 * (Q_p - y) - a2 * yd - a3 * ydd
     Qd_p = yd + h * ((1.0 - gamma) * ydd + gamma * Qdd_p)
@@ -474,6 +460,5 @@ def _step_free(st, h, M, W, par, ipar):
         qdd = a0 * (Q_s[i] - s[i]) - a2 * sd[i] - a3 * sdd[i]
         Qdd_s[i] = qdd
         Qd_s[i] = sd[i] + h * (g1 * sdd[i] + gamma * qdd)
-    am1 = _mess_acc(dm1, vt, Q_s, Qd_s, slack, e0_1, M, par)
-    vm1 = _mess_correct(vt, am1, h)
+    am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
     return (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack, dm1, vm1, am1)
