@@ -10,7 +10,8 @@ from threadpoolctl import threadpool_limits
 from ...fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ...fem.lumping import lumped_mass
 from ...linalg.banded import banded_upper, common_band
-from ..base import State
+from ..base import SimulationError, State
+from ..explicit import stable_step
 from ..compiled.band import banded_cholesky
 from ..compiled.fpenv import flushed_subnormals
 from ..compiled.solver import FastNewmarkSolver, _csr, _dense_or_csr
@@ -91,6 +92,15 @@ class ImexSolver(FastNewmarkSolver):
         self._ml = ml
         alpha, beta = rayleigh_of(st, ic, im)
         self._rayleigh = (alpha, beta)
+        # the explicit messenger's stable step (lumped, contact wire held, Rayleigh damping):
+        # refused beyond it (no sub-cycling in this prototype)
+        self.stable_step, self.omega_max = stable_step(ml, K[im][:, im], alpha * ml, beta)
+        if self.dt > self.stable_step:
+            raise SimulationError(
+                f"IMEX: simulation.time_step = {self.dt * 1e3:.4g} ms exceeds the explicit "
+                f"messenger's stable step {self.stable_step * 1e3:.4g} ms (omega_max "
+                f"{self.omega_max:.0f} rad/s); reduce the time step"
+            )
         Kcm, Kmc = K[ic][:, im], K[im][:, ic]
         self._Kmm, self._Kcm, self._Kmc, self._B_c, self._B_m = K[im][:, im], Kcm, Kmc, B_c, B_m
         abKmm = f(banded_upper(K[im][:, im]))
