@@ -252,7 +252,11 @@ def _step_contact(st, h, element, M, W, par, ipar):
     t1 = t + h
     h = _step_length(h, dt)
     # the messenger, predicted; its load on the contact wire at t_{n+1} and t_n
-    dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
+    frozen = ipar.shape[0] > 3 and ipar[3] != 0  # timing only: the messenger not stepped
+    if frozen:
+        dm1, vt, xb = dm, vm, dm
+    else:
+        dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
     e0_1 = _e0_of(dm1, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
@@ -379,7 +383,10 @@ def _step_contact(st, h, element, M, W, par, ipar):
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
     )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
-    am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
+    if frozen:
+        am1, vm1 = am, vm
+    else:
+        am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack, dm1, vm1, am1)
 
 
@@ -396,7 +403,11 @@ def _step_free(st, h, M, W, par, ipar):
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
-    dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
+    frozen = ipar.shape[0] > 3 and ipar[3] != 0  # timing only: the messenger not stepped
+    if frozen:
+        dm1, vt, xb = dm, vm, dm
+    else:
+        dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
     e0_1 = _e0_of(dm1, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
     a0_m = a0 * kap if hht else a0
@@ -460,5 +471,8 @@ def _step_free(st, h, M, W, par, ipar):
         qdd = a0 * (Q_s[i] - s[i]) - a2 * sd[i] - a3 * sdd[i]
         Qdd_s[i] = qdd
         Qd_s[i] = sd[i] + h * (g1 * sdd[i] + gamma * qdd)
-    am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
+    if frozen:
+        am1, vm1 = am, vm
+    else:
+        am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
     return (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack, dm1, vm1, am1)
