@@ -9,3 +9,5 @@
 ) = range(26, 37)
 # params after compiled.layout's 9: Rayleigh alpha [1/s], beta [s]
 _RA, _RB = 9, 10
+# the messenger's largest explicit sub-step [s] (0.9 of its stable step): a piece longer is sub-cycled
+_HSUB = 11

@@ -44,6 +44,11 @@ def _coo(A):
     )
 
 
+#: sub-cycle the messenger where a piece exceeds SAFETY x its stable step (else refuse)
+SUBCYCLE = True
+SAFETY = 0.9
+
+
 class ImexSolver(FastNewmarkSolver):
     """The IMEX prototype (the compiled direct-newmark solver's interface)."""
 
@@ -95,10 +100,13 @@ class ImexSolver(FastNewmarkSolver):
         # the explicit messenger's stable step (lumped, contact wire held, Rayleigh damping):
         # refused beyond it (no sub-cycling in this prototype)
         self.stable_step, self.omega_max = stable_step(ml, K[im][:, im], alpha * ml, beta)
-        if self.dt > self.stable_step:
+        #: the messenger's largest sub-step: 0.9 of its stable step; a longer piece is
+        #: sub-cycled (steps.py, _mess_subcycle); SUBCYCLE = False refuses it instead
+        self.h_sub = SAFETY * self.stable_step
+        if self.dt > self.h_sub and not SUBCYCLE:
             raise SimulationError(
                 f"IMEX: simulation.time_step = {self.dt * 1e3:.4g} ms exceeds the explicit "
-                f"messenger's stable step {self.stable_step * 1e3:.4g} ms (omega_max "
+                f"messenger's stable step {self.stable_step * 1e3:.4g} ms x {SAFETY} (omega_max "
                 f"{self.omega_max:.0f} rad/s); reduce the time step"
             )
         Kcm, Kmc = K[ic][:, im], K[im][:, ic]
@@ -160,6 +168,7 @@ class ImexSolver(FastNewmarkSolver):
                 self._w,
                 alpha,
                 beta,
+                self.h_sub,
             ]
         )
         ipar = np.array(

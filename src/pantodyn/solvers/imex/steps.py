@@ -75,6 +75,7 @@ from .layout import (
     _KMC_P,
     _KMC_V,
     _ML,
+    _HSUB,
     _RA,
     _RB,
 )
@@ -140,6 +141,30 @@ def _mess_acc(xb, vt, s, sd, slack, e0_eff, h, M, par):
         am[i] = acc
         vm[i] = vt[i] + h2 * acc
     return am, vm
+
+
+@kernel
+def _mess_subcycle(dm, vm, am, s, sd, sdd, slack, h, M, par):
+    """The messenger over a piece h in n = ceil(h / par[_HSUB]) explicit sub-steps tau = h/n
+    (sub-cycling; n = 1 where h is within the limit): the first n - 1 complete, with the
+    contact wire's displacement and velocity extrapolated from its state at the piece's start
+    (Taylor: s + t sd + t^2/2 sdd) and the start's slack set; the last one's predictor.
+    Returns (d_{n+1}, v~_{n+1}, d_{n+1} + beta v~_{n+1}, tau)."""
+    b = par[_RB]
+    nsub = max(1, int(np.ceil(h / par[_HSUB] - 1e-9)))
+    tau = h / nsub
+    mc = s.shape[0]
+    for k in range(nsub - 1):
+        dm, vt, xb = _mess_predict(dm, vm, am, tau, b)
+        t = (k + 1) * tau
+        sc, sdc = np.empty(mc), np.empty(mc)
+        for i in range(mc):
+            sc[i] = s[i] + t * sd[i] + 0.5 * t * t * sdd[i]
+            sdc[i] = sd[i] + t * sdd[i]
+        e0_k = _e0_of(dm, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
+        am, vm = _mess_acc(xb, vt, sc, sdc, slack, e0_k, tau, M, par)
+    dm1, vt, xb = _mess_predict(dm, vm, am, tau, b)
+    return dm1, vt, xb, tau
 
 
 # -- HHT's previous-step forces with the messenger's elongation ------------------------------
@@ -254,9 +279,9 @@ def _step_contact(st, h, element, M, W, par, ipar):
     # the messenger, predicted; its load on the contact wire at t_{n+1} and t_n
     frozen = ipar.shape[0] > 3 and ipar[3] != 0  # timing only: the messenger not stepped
     if frozen:
-        dm1, vt, xb = dm, vm, dm
+        dm1, vt, xb, tau = dm, vm, dm, h
     else:
-        dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
+        dm1, vt, xb, tau = _mess_subcycle(dm, vm, am, s, sd, sdd, slack, h, M, par)
     e0_1 = _e0_of(dm1, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
@@ -386,7 +411,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
     if frozen:
         am1, vm1 = am, vm
     else:
-        am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
+        am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, tau, M, par)
     return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack, dm1, vm1, am1)
 
 
@@ -405,9 +430,9 @@ def _step_free(st, h, M, W, par, ipar):
     h = _step_length(h, dt)
     frozen = ipar.shape[0] > 3 and ipar[3] != 0  # timing only: the messenger not stepped
     if frozen:
-        dm1, vt, xb = dm, vm, dm
+        dm1, vt, xb, tau = dm, vm, dm, h
     else:
-        dm1, vt, xb = _mess_predict(dm, vm, am, h, par[_RB])
+        dm1, vt, xb, tau = _mess_subcycle(dm, vm, am, s, sd, sdd, slack, h, M, par)
     e0_1 = _e0_of(dm1, M[_E0], M[_BM_P], M[_BM_J], M[_BM_V])
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
     a0_m = a0 * kap if hht else a0
@@ -474,5 +499,5 @@ def _step_free(st, h, M, W, par, ipar):
     if frozen:
         am1, vm1 = am, vm
     else:
-        am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, h, M, par)
+        am1, vm1 = _mess_acc(xb, vt, Q_s, Qd_s, slack, e0_1, tau, M, par)
     return (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack, dm1, vm1, am1)
