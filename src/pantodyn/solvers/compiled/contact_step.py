@@ -45,7 +45,6 @@ from .layout import (
     _BV,
     _DRIFT,
     _DT,
-    _E0,
     _FAC_M,
     _GAMMA,
     _GP,
@@ -68,6 +67,14 @@ from .layout import (
     _WIRE_ROWS,
     _X0,
     BLOWUP_SOLVE,
+)
+from .state import (
+    messenger_correct,
+    messenger_load,
+    messenger_load_at,
+    messenger_predict,
+    state_e0,
+    with_accelerations,
 )
 from .wire import _local_solve, _reader_dot, _wire_at
 
@@ -96,10 +103,10 @@ def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd, rows, sparse):
 @kernel
 def _acc_contact(st, element, M, W, par):
     """Consistent accelerations in contact (NewmarkSolver._accelerations_lagrange)."""
-    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    t, s, sd, y, yd, slack = st[0], st[3], st[4], st[6], st[7], st[9]
     fac_M, pc = M[_FAC_M], M[_PC]
     pk, pf, invMp, gp = M[_PK], M[_PF], M[_INVMP], M[_GP]
-    B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
+    B, e0, kslack = M[_B], state_e0(st, M), M[_KSLACK]
     wval, w = W[3], W[4]
     v = par[_V]
     _wire_at(par[_X0] + v * t, element, M, W)
@@ -110,6 +117,7 @@ def _acc_contact(st, element, M, W, par):
     rhs_s = np.empty(m)
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
+    messenger_load_at(rhs_s, st, M, par)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     for i in range(slack.shape[0]):
@@ -128,7 +136,7 @@ def _acc_contact(st, element, M, W, par):
     sdd_new = np.empty(m)
     for i in range(m):
         sdd_new[i] = x0_s[i] + lam * x1_s[i]
-    return (t, lam, True, s, sd, sdd_new, y, yd, x0_p + lam * x1_p, slack)
+    return with_accelerations(st, lam, True, sdd_new, x0_p + lam * x1_p)
 
 
 @inlined
@@ -141,9 +149,10 @@ def _step_contact(st, h, element, M, W, par, ipar):
     ``st`` with its contact force and slack set), and the constraint imposed at
     t_{n+1+alpha}: its time-dependent terms weighted like the forces, those of the start
     read on this piece's element (NewmarkSolver._step_lagrange's docstring)."""
-    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    t, s, sd, sdd, slack = st[0], st[3], st[4], st[5], st[9]
+    y, yd, ydd = st[6], st[7], st[8]
     fac_M, pm, pc, pf = M[_FAC_M], M[_PM], M[_PC], M[_PF]
-    gp, B, e0, kslack = M[_GP], M[_B], M[_E0], M[_KSLACK]
+    gp, B, kslack = M[_GP], M[_B], M[_KSLACK]
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     v, dt = par[_V], par[_DT]
@@ -151,6 +160,9 @@ def _step_contact(st, h, element, M, W, par, ipar):
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
+    # the droppers' elongation offset at t_{n+1} and t_n: the model's (monolithic) or moved
+    # by the messenger's explicit predictor (IMEX: compiled.state)
+    e0, e0_0, mess = messenger_predict(st, h, M, par)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
     # where the wire's readers are nonzero (the FE element's free DOFs; the start's and the
@@ -204,7 +216,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
             vC[i] = hC_s[i] + wgt * sd[i]
-        r_s, r_p = _hht_forces(st, n0, rows, sparse, M, par)
+        r_s, r_p = _hht_forces(st, n0, rows, sparse, e0_0, M, par)
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
         for i in range(m):
             rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
@@ -215,6 +227,8 @@ def _step_contact(st, h, element, M, W, par, ipar):
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
+    w_prev = wgt if hht else 0.0
+    messenger_load(rhs_s, st, mess, w_prev, M, par)
     if h == dt:
         x1_s = _local_solve(
             fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP]
@@ -291,4 +305,6 @@ def _step_contact(st, h, element, M, W, par, ipar):
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
     )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
-    return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
+    return messenger_correct(
+        (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack), mess, e0, M, par
+    )

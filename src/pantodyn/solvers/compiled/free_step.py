@@ -26,7 +26,6 @@ from .layout import (
     _BP,
     _BV,
     _DT,
-    _E0,
     _FAC_M,
     _GAMMA,
     _HHT,
@@ -44,16 +43,24 @@ from .layout import (
     _WIRE_ROWS,
     BLOWUP_SOLVE,
 )
+from .state import (
+    messenger_correct,
+    messenger_load,
+    messenger_load_at,
+    messenger_predict,
+    state_e0,
+    with_accelerations,
+)
 
 
 @kernel
-def _acc_free(st, M):
+def _acc_free(st, M, par):
     """Consistent accelerations in free flight (NewmarkSolver._accelerations, general path:
     the slack droppers' stiffness change on the right-hand side, the mass matrix)."""
-    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    s, sd, y, yd, slack = st[3], st[4], st[6], st[7], st[9]
     fac_M, pc = M[_FAC_M], M[_PC]
     pk, pf, invMp, B = M[_PK], M[_PF], M[_INVMP], M[_B]
-    e0, kslack = M[_E0], M[_KSLACK]
+    e0, kslack = state_e0(st, M), M[_KSLACK]
     m = s.shape[0]
     rhs_s = np.zeros(m)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
@@ -61,6 +68,7 @@ def _acc_free(st, M):
     Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     for i in range(m):
         rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
+    messenger_load_at(rhs_s, st, M, par)
     for i in range(slack.shape[0]):
         if slack[i]:
             c = _row_dot(i, s, kslack[i], B, Bp, Bj, Bv)
@@ -68,16 +76,17 @@ def _acc_free(st, M):
                 _row_sub(rhs_s, c, i, B, Bp, Bj, Bv)
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
     sdd_new = banded_solve(fac_M, rhs_s)
-    return (t, 0.0, False, s, sd, sdd_new, y, yd, _small_mv(invMp, rhs_p), slack)
+    return with_accelerations(st, 0.0, False, sdd_new, _small_mv(invMp, rhs_p))
 
 
 @inlined
 def _step_free(st, h, M, W, par, ipar):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
-    t, _, _, s, sd, sdd, y, yd, ydd, slack = st
+    t, s, sd, sdd, slack = st[0], st[3], st[4], st[5], st[9]
+    y, yd, ydd = st[6], st[7], st[8]
     pm, pc, pf, B = M[_PM], M[_PC], M[_PF], M[_B]
-    e0, kslack = M[_E0], M[_KSLACK]
+    kslack = M[_KSLACK]
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     dt, gamma = par[_DT], par[_GAMMA]
@@ -85,6 +94,8 @@ def _step_free(st, h, M, W, par, ipar):
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
+    # the droppers' elongation offset at t_{n+1} and t_n (IMEX: the messenger predicted)
+    e0, e0_0, mess = messenger_predict(st, h, M, par)
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
     # (the inertia's coefficient first: a conditional expression inside the call would make
     # numba merge the arguments before it, M among them, over its two branches: a copy of M)
@@ -100,7 +111,7 @@ def _step_free(st, h, M, W, par, ipar):
     if hht:
         # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
-        r_s, r_p = _hht_forces(st, sd, W[12], M[_WIRE_ROWS].shape[0] == 0, M, par)
+        r_s, r_p = _hht_forces(st, sd, W[12], M[_WIRE_ROWS].shape[0] == 0, e0_0, M, par)
         vC = np.empty(m)
         for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
@@ -113,6 +124,8 @@ def _step_free(st, h, M, W, par, ipar):
         for i in range(m):
             base[i] = MhM[i] + ChC[i]
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+    w_prev = wgt if hht else 0.0
+    messenger_load(base, st, mess, w_prev, M, par)
     # the pantograph alone: its solution does not depend on the slack set
     Q_p = _small_mv(inv_p, rhs_p)
     Qdd_p = a0 * (Q_p - y) - a2 * yd - a3 * ydd
@@ -150,4 +163,6 @@ def _step_free(st, h, M, W, par, ipar):
         qdd = a0 * (Q_s[i] - s[i]) - a2 * sd[i] - a3 * sdd[i]
         Qdd_s[i] = qdd
         Qd_s[i] = sd[i] + h * (g1 * sdd[i] + gamma * qdd)
-    return (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
+    return messenger_correct(
+        (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack), mess, e0, M, par
+    )

@@ -17,7 +17,6 @@ from .layout import (
     _BJ,
     _BP,
     _BV,
-    _E0,
     _FAC_REG,
     _INVP_REG,
     _KSLACK,
@@ -68,14 +67,15 @@ def _regular_or(h, dt, M, a0, a1):
 
 
 @kernel
-def _hht_forces(st, n0, rows, sparse, M, par):
+def _hht_forces(st, n0, rows, sparse, e0, M, par):
     """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
     K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
-    caller folds into its C product), r_p = C_p y' + K_p y - f_p + (1 - c) F e_0; n0 the
-    contact wire's reader at the state (read only when F != 0, and only where readers are
-    nonzero: ``rows``, ``sparse`` as :func:`~.wire._reader_dot`)."""
-    _, force, _, s, _, _, y, yd, _, slack = st
-    B, e0, kslack = M[_B], M[_E0], M[_KSLACK]
+    caller folds into its C product; e_i the droppers' static elongation ``e0``: the model's,
+    or with ``direct-imex`` moved by the messenger), r_p = C_p y' + K_p y - f_p + (1 - c) F
+    e_0; n0 the contact wire's reader at the state (read only when F != 0, and only where
+    readers are nonzero: ``rows``, ``sparse`` as :func:`~.wire._reader_dot`)."""
+    force, s, y, yd, slack = st[1], st[3], st[6], st[7], st[9]
+    B, kslack = M[_B], M[_KSLACK]
     m = s.shape[0]
     r_s = _band_mv(M[_ABK], s)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]

@@ -41,6 +41,7 @@ from .layout import (
     OK,
     RUNAWAY,
 )
+from .state import messenger_finite, with_velocities
 from .wire import _local_solve, _reader_dot, _wire_at
 
 
@@ -51,7 +52,7 @@ def _impact(st, element, M, W, par):
     passed, a variable, not the constant True)."""
     cnt, fst, wval, w = W[0], W[1], W[3], W[4]
     cnt[_REGAINS] += 1
-    t, force, contact, s, sd, sdd, y, yd, ydd, slack = st
+    t, s, sd, yd = st[0], st[3], st[4], st[7]
     pm = M[_PM]
     v, share = par[_V], par[_SHARE]
     _wire_at(par[_X0] + v * t, element, M, W)
@@ -66,9 +67,7 @@ def _impact(st, element, M, W, par):
     sd_new = sd + Minv_n * P
     yd_new = yd.copy()
     yd_new[0] -= share * P / pm[0]
-    return _acc_contact(
-        (t, force, contact, s, sd_new, sdd, y, yd_new, ydd, slack), element, M, W, par
-    )
+    return _acc_contact(with_velocities(st, sd_new, yd_new), element, M, W, par)
 
 
 @kernel
@@ -165,7 +164,7 @@ def run_chunk(
                     # contact lost: the head flies free from here (Solver.release;
                     # _acc_free sets the force and the flag, which it does not read)
                     cnt[_LOSSES] += 1
-                    st = _acc_free(st, M)
+                    st = _acc_free(st, M, par)
                 elif kind == _REGAIN:
                     st = _impact(st, e, M, W, par)
                 if kind == _LOSS or kind == _REGAIN:
@@ -224,17 +223,19 @@ def run_chunk(
                 if st[2]:
                     st = _acc_contact(st, e + 1, M, W, par)
                 else:
-                    st = _acc_free(st, M)
+                    st = _acc_free(st, M, par)
                 if st[2] and st[1] < 0.0:
                     cnt[_LOSSES] += 1  # contact lost (Solver.release)
-                    st = _acc_free(st, M)
+                    st = _acc_free(st, M, par)
             ta = tb
         cnt[_STEPS] += 1
         cnt[_MAXSLACK] = max(cnt[_MAXSLACK], _count(st[9]))
         if st[2]:
             fst[_ERR] = max(fst[_ERR], abs(_gap(st, np.int64(-1), M, W, par)))
         y = st[6]
-        if not (_is_finite(st[3]) and _is_finite(y) and np.isfinite(st[1])):
+        if not (
+            _is_finite(st[3]) and messenger_finite(st) and _is_finite(y) and np.isfinite(st[1])
+        ):
             err[0], err[1] = BLOWUP_STATE, st[0]
             return st, k
         if abs(y[0]) > 10.0:

@@ -200,20 +200,8 @@ class FastNewmarkSolver(NewmarkSolver):
         state = self.initial_state()
         n_steps = int(np.ceil(self.t_end / self.dt - 1e-9))
         M = self._model()
-        W = self._work(self.structure.n, self._B.shape[0])
-        par = np.array(
-            [
-                self.v,
-                self.dt,
-                self.x_start,
-                self.t_end,
-                self.beta,
-                self.gamma,
-                self.law.head_share,
-                self._kappa,
-                self._w,
-            ]
-        )
+        W = self._work(self._m_implicit(), self._B.shape[0])
+        par = self._params()
         ipar = np.array(
             [self.max_dropper_iterations, self.max_events_per_step, int(self.hht)], dtype=np.int64
         )
@@ -224,14 +212,7 @@ class FastNewmarkSolver(NewmarkSolver):
         rec_j, rec_i = np.zeros(n_rec), np.zeros(n_rec)
         rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
         rec_u[0] = self.structure.support_rows @ state.s
-        st = (
-            float(state.t),
-            float(state.force),
-            bool(state.in_contact),
-            *(np.ascontiguousarray(a, dtype=float) for a in (state.s, state.sd, state.sdd)),
-            *(np.ascontiguousarray(a, dtype=float) for a in (state.y, state.yd, state.ydd)),
-            np.ascontiguousarray(state.slack, dtype=np.bool_),
-        )
+        st = self._state_tuple(state)
         last = 0
         k = 1
         # one BLAS thread: the loop's BLAS calls are small (dense dropper rows, the Woodbury
@@ -269,8 +250,40 @@ class FastNewmarkSolver(NewmarkSolver):
         count = min(self.counters["steps"] + 1, n_rec)
         return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, count
 
+    def _m_implicit(self) -> int:
+        """The number of DOFs the implicit step solves for (the work arrays' length)."""
+        return self.structure.n
+
+    def _params(self) -> np.ndarray:
+        """The kernels' float parameters (:mod:`.layout`'s ``_V`` ...)."""
+        return np.array(
+            [
+                self.v,
+                self.dt,
+                self.x_start,
+                self.t_end,
+                self.beta,
+                self.gamma,
+                self.law.head_share,
+                self._kappa,
+                self._w,
+            ]
+        )
+
     @staticmethod
-    def _state(st) -> State:
+    def _state_tuple(state: State) -> tuple:
+        """The loop's state tuple (:mod:`.state`) of a :class:`State`."""
+        return (
+            float(state.t),
+            float(state.force),
+            bool(state.in_contact),
+            *(np.ascontiguousarray(a, dtype=float) for a in (state.s, state.sd, state.sdd)),
+            *(np.ascontiguousarray(a, dtype=float) for a in (state.y, state.yd, state.ydd)),
+            np.ascontiguousarray(state.slack, dtype=np.bool_),
+        )
+
+    def _state(self, st) -> State:
+        """The :class:`State` of the loop's state tuple."""
         t, force, contact, s, sd, sdd, y, yd, ydd, slack = st
         return State(
             t=t,
