@@ -1,5 +1,8 @@
-"""Prototype: a partitioned implicit-explicit (IMEX) step. The contact wire is integrated as
-by the compiled direct-newmark loop (HHT-alpha, consistent mass, Lagrange contact, cut steps,
-events, slack droppers) on its own DOFs; the messenger explicitly (Newmark beta = 0,
-gamma = 1/2) with a lumped mass; the droppers couple them (node partition: Belytschko &
-Mullen 1978, Hughes & Liu 1978)."""
+"""``direct-imex``: a partitioned implicit-explicit step (docs/imex.md). The contact wire is
+integrated as by ``direct-newmark`` (Newmark or HHT-alpha, consistent mass, compatibility
+contact by a Lagrange multiplier, steps cut at node crossings, contact loss and regain, slack
+droppers by Woodbury) on its own DOFs; the messenger explicitly (Newmark beta = 0, gamma = 1/2)
+on its lumped mass, sub-cycled; the droppers couple them (a node partition: Belytschko &
+Mullen 1978, Hughes & Liu 1978). The time loop and the steps are the compiled ones
+(:mod:`pantodyn.solvers.compiled`), compiled for this solver's state
+(:mod:`pantodyn.solvers.compiled.state`); :mod:`.messenger` is the messenger's side."""

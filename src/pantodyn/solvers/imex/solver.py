@@ -1,37 +1,54 @@
-"""The IMEX prototype's solver: FastNewmarkSolver's packing on the contact wire's DOFs, the
-messenger's operators beside (see steps.py)."""
+"""``direct-imex``: :class:`~pantodyn.solvers.compiled.solver.FastNewmarkSolver` on the
+contact wire's DOFs, the messenger explicit beside it (:mod:`.messenger`; the loop and the
+steps are the compiled ones, on the thirteen-entry state of
+:mod:`pantodyn.solvers.compiled.state`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from threadpoolctl import threadpool_limits
 
 from ...fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ...fem.lumping import lumped_mass
 from ...linalg.banded import banded_upper, common_band
-from ..base import SimulationError, State
-from ..explicit import stable_step
+from ..base import State
 from ..compiled.band import banded_cholesky
-from ..compiled.fpenv import flushed_subnormals
 from ..compiled.solver import FastNewmarkSolver, _csr, _dense_or_csr
-from .loop import run_chunk
+from ..explicit import stable_step
+
+#: each messenger sub-step at most this share of its stable step ("auto")
+SAFETY = 0.9
 
 
-def rayleigh_of(st, ic, im):
-    """(alpha, beta) of the structure's Rayleigh damping C = alpha M + beta K, read from its
-    matrices (beta from the droppers' coupling entries, where M is zero), checked."""
-    K, M, C = (sp.csr_matrix(A) for A in (st.K, st.M, st.C))
+def partition(structure) -> tuple[np.ndarray, np.ndarray]:
+    """The free DOFs of the contact wire (implicit) and of the messenger (explicit), as
+    indices into the structure's free DOFs (a node partition: the droppers are the only
+    coupling, through the stiffness and the stiffness-proportional damping)."""
+    wire = np.asarray(structure.cat.free) % DOF_PER_NODE
+    c0 = WIRE_OFFSET["contact_wire"]
+    contact = (wire >= c0) & (wire < c0 + 2)
+    return np.flatnonzero(contact), np.flatnonzero(~contact)
+
+
+def rayleigh_of(structure, ic, im) -> tuple[float, float]:
+    """(alpha [1/s], beta [s]) of the structure's damping C = alpha M + beta K, read from its
+    matrices (beta from a coupling entry of the droppers, where M is zero); ValueError if C is
+    not of that form (the messenger's explicit step damps with it)."""
+    K, M, C = (sp.csr_matrix(A) for A in (structure.K, structure.M, structure.C))
     Kcm = K[ic][:, im].tocoo()
-    Ccm = C[ic][:, im].tocsr()
+    if Kcm.nnz == 0:
+        raise ValueError("direct-imex: the line has no dropper coupling the two wires")
     j = int(np.argmax(np.abs(Kcm.data)))
-    beta = Ccm[Kcm.row[j], Kcm.col[j]] / Kcm.data[j]
+    beta = C[ic][:, im][Kcm.row[j], Kcm.col[j]] / Kcm.data[j]
     d = M.diagonal()
     i = int(np.argmax(d))
     alpha = (C[i, i] - beta * K[i, i]) / d[i]
     R = C - alpha * M - beta * K
     if R.nnz and abs(R).max() > 1e-9 * abs(C).max():
-        raise ValueError("IMEX prototype: the damping is not Rayleigh")
+        raise ValueError(
+            "damping: direct-imex needs Rayleigh damping (damping.kind = 'rayleigh' without "
+            "the wires' distributed damping)"
+        )
     return float(alpha), float(beta)
 
 
@@ -44,74 +61,78 @@ def _coo(A):
     )
 
 
-#: sub-cycle the messenger where a piece exceeds SAFETY x its stable step (else refuse)
-SUBCYCLE = True
-SAFETY = 0.9
-
-
 class ImexSolver(FastNewmarkSolver):
-    """The IMEX prototype (the compiled direct-newmark solver's interface)."""
+    """The partitioned step on the FE structure, one pantograph, compatibility contact by a
+    Lagrange multiplier: the contact wire as ``direct-newmark`` (Newmark or HHT-alpha,
+    consistent mass), the messenger by explicit Newmark on its lumped mass, sub-cycled.
 
-    name = "imex-compiled"
+    Parameters (beyond :class:`FastNewmarkSolver`'s)
+    ----------
+    substeps : int or "auto" — the messenger's sub-steps per ``time_step``; "auto" takes the
+        fewest that keep each within :data:`SAFETY` of its stable step; a count whose sub-step
+        exceeds the stable step is refused (ValueError naming ``simulation.imex_substeps``)
+    """
 
-    def _split(self):
+    name = "direct-imex"
+    #: the config's name for its sub-steps (``simulation.imex_substeps``; results' settings
+    #: ``imex_substeps``, ``imex_stable_step_s``)
+    substep_kind = "imex"
+
+    def __init__(self, *args, substeps="auto", **kwargs):
+        super().__init__(*args, **kwargs)
         st = self.structure
-        cat = st.cat
-        free = np.asarray(cat.free)
-        wire = free % DOF_PER_NODE
-        c0 = WIRE_OFFSET["contact_wire"]
-        ic = np.flatnonzero((wire >= c0) & (wire < c0 + 2))
-        im = np.flatnonzero(~((wire >= c0) & (wire < c0 + 2)))
-        return ic, im
+        if st.kind != "fe":
+            raise ValueError("direct-imex needs the FE structure")
+        self._ic, self._im = ic, im = partition(st)
+        K = sp.csr_matrix(st.K)
+        self._ml = lumped_mass(st.cat.M)[st.cat.free][im]
+        self._rayleigh = alpha, beta = rayleigh_of(st, ic, im)
+        # the messenger alone, the contact wire held (the explicit partition's stability:
+        # Belytschko & Mullen 1978), droppers taut, damped by alpha M_l + beta K_mm
+        self.stable_step, self.omega_max = stable_step(
+            self._ml, K[im][:, im], alpha * self._ml, beta
+        )
+        if substeps == "auto":
+            self.substeps = max(1, int(np.ceil(self.dt / (SAFETY * self.stable_step) - 1e-9)))
+        else:
+            self.substeps = int(substeps)
+            if self.dt / self.substeps > self.stable_step:
+                raise ValueError(
+                    f"simulation.imex_substeps = {self.substeps}: a messenger sub-step of "
+                    f"{self.dt / self.substeps:.3g} s exceeds its stable step "
+                    f"{self.stable_step:.3g} s; allowed: at least "
+                    f"{int(np.ceil(self.dt / self.stable_step))} or 'auto'"
+                )
+        #: the messenger's longest sub-step [s]: a piece of a step is cut into as many
+        #: sub-steps of at most this
+        self.h_sub = self.dt / self.substeps
 
     def _model(self):
+        """FastNewmarkSolver's arrays on the contact wire's DOFs, then the messenger's
+        (:mod:`.layout`)."""
         st, pan = self.structure, self.pan
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-        ic, im = self._split()
-        self._ic, self._im = ic, im
-        mc, mm = len(ic), len(im)
+        ic, im = self._ic, self._im
+        mc = len(ic)
         K, Mm, C = (sp.csr_matrix(A) for A in (st.K, st.M, st.C))
-        assert abs(Mm[ic][:, im]).sum() == 0.0, "M couples the wires"
-        band = common_band(K[ic][:, ic], Mm[ic][:, ic], C[ic][:, ic])
-        abK, abM, abC = (f(a) for a in band)
+        if abs(Mm[ic][:, im]).sum() != 0.0:
+            raise ValueError("direct-imex: the mass matrix couples the two wires")
+        abK, abM, abC = (f(a) for a in common_band(K[ic][:, ic], Mm[ic][:, ic], C[ic][:, ic]))
         a0, a1, *_ = self._coefficients(self.dt)
         if self.hht:
             a0 = a0 * self._kappa
         mesh = st.cat.mesh
-        n_nodes = len(mesh.x)
-        base = DOF_PER_NODE * np.arange(n_nodes) + WIRE_OFFSET["contact_wire"]
+        base = DOF_PER_NODE * np.arange(len(mesh.x)) + WIRE_OFFSET["contact_wire"]
         dofs = np.stack([base, base + 1], axis=1)
         idx = st._free_index[dofs]
         local = -np.ones(st.n, dtype=np.int64)
         local[ic] = np.arange(mc)
         wire_idx = np.where(idx >= 0, local[np.maximum(idx, 0)], -1).astype(np.int64)
-        wire_rows = np.zeros((0, 2, 0))
-        wire_static = f(st.cat.static.u[dofs])
-        g_p = self._head_share()
         A_p = pan.stiffness + a0 * np.diag(pan.mass) + a1 * pan.damping
         B = sp.csr_matrix(self._B)
-        B_c, B_m = B[:, ic].tocsr(), B[:, im].tocsr()
-        sr = sp.csr_matrix(st.support_rows)
-        assert abs(sr[:, im]).sum() == 0.0
-        ml = lumped_mass(st.cat.M)[st.cat.free][im]
-        self._ml = ml
-        alpha, beta = rayleigh_of(st, ic, im)
-        self._rayleigh = (alpha, beta)
-        # the explicit messenger's stable step (lumped, contact wire held, Rayleigh damping):
-        # refused beyond it (no sub-cycling in this prototype)
-        self.stable_step, self.omega_max = stable_step(ml, K[im][:, im], alpha * ml, beta)
-        #: the messenger's largest sub-step: 0.9 of its stable step; a longer piece is
-        #: sub-cycled (steps.py, _mess_subcycle); SUBCYCLE = False refuses it instead
-        self.h_sub = SAFETY * self.stable_step
-        if self.dt > self.h_sub and not SUBCYCLE:
-            raise SimulationError(
-                f"IMEX: simulation.time_step = {self.dt * 1e3:.4g} ms exceeds the explicit "
-                f"messenger's stable step {self.stable_step * 1e3:.4g} ms x {SAFETY} (omega_max "
-                f"{self.omega_max:.0f} rad/s); reduce the time step"
-            )
-        Kcm, Kmc = K[ic][:, im], K[im][:, ic]
-        self._Kmm, self._Kcm, self._Kmc, self._B_c, self._B_m = K[im][:, im], Kcm, Kmc, B_c, B_m
-        abKmm = f(banded_upper(K[im][:, im]))
+        support_rows = sp.csr_matrix(st.support_rows)
+        if abs(support_rows[:, im]).sum() != 0.0:
+            raise ValueError("direct-imex: a support or steady arm holds the messenger")
         return (
             abM,
             abC,
@@ -122,115 +143,76 @@ class ImexSolver(FastNewmarkSolver):
             f(pan.stiffness),
             f(pan.force),
             f(np.linalg.inv(np.diag(pan.mass))),
-            f(g_p),
+            f(self._head_share()),
             f(mesh.x),
-            wire_rows,
+            np.zeros((0, 2, 0)),
             wire_idx,
-            wire_static,
-            *_dense_or_csr(B_c, mc, dense_rows=True),
+            f(st.cat.static.u[dofs]),
+            *_dense_or_csr(B[:, ic].tocsr(), mc, dense_rows=True),
             f(self._static_elongation),
             f(self._slack_stiffness),
-            *_dense_or_csr(sr[:, ic], mc),
+            *_dense_or_csr(support_rows[:, ic], mc),
             banded_cholesky(abK + a0 * abM + a1 * abC),
             f(np.linalg.inv(A_p)),
-            *_coo(Kcm),
-            *_coo(Kmc),
-            abKmm,
-            f(1.0 / ml),  # the inverse lumped mass
-            *_csr(B_m),
+            *_coo(K[ic][:, im]),
+            *_coo(K[im][:, ic]),
+            f(banded_upper(K[im][:, im])),
+            f(1.0 / self._ml),
+            *_csr(B[:, im]),
         )
 
-    def _mess_acc_py(self, dm, vm, s, sd, slack):
+    def _m_implicit(self) -> int:
+        return len(self._ic)
+
+    def _params(self) -> np.ndarray:
+        return np.concatenate([super()._params(), [*self._rayleigh, self.h_sub]])
+
+    def _messenger_acceleration(self, state: State) -> np.ndarray:
+        """The messenger's acceleration at a state (the explicit step's equation, numpy)."""
+        st, ic, im = self.structure, self._ic, self._im
         alpha, beta = self._rayleigh
-        f = self._Kmm @ (dm + beta * vm) + self._Kmc @ (s + beta * sd) + alpha * self._ml * vm
-        el = self._static_elongation + self._B_c @ s + self._B_m @ dm
-        for i in np.flatnonzero(slack):
-            f += self._slack_stiffness[i] * el[i] * self._B_m[i].toarray().ravel()
+        K, B = sp.csr_matrix(st.K), sp.csr_matrix(self._B)
+        s, sd, dm, vm = state.s[ic], state.sd[ic], state.s[im], state.sd[im]
+        f = K[im][:, im] @ (dm + beta * vm) + K[im][:, ic] @ (s + beta * sd)
+        f += alpha * self._ml * vm
+        el = self._static_elongation + B[:, ic] @ s + B[:, im] @ dm
+        slack = np.flatnonzero(state.slack)
+        f += B[slack][:, im].T @ (self._slack_stiffness[slack] * el[slack])
         return -f / self._ml
 
-    def run_recorded(self, n_rec: int, progress=None):
-        state = self.initial_state()
-        n_steps = int(np.ceil(self.t_end / self.dt - 1e-9))
-        M = self._model()
+    def _state_tuple(self, state: State) -> tuple:
         ic, im = self._ic, self._im
-        W = self._work(len(ic), self._B.shape[0])
-        alpha, beta = self._rayleigh
-        par = np.array(
-            [
-                self.v,
-                self.dt,
-                self.x_start,
-                self.t_end,
-                self.beta,
-                self.gamma,
-                self.law.head_share,
-                self._kappa,
-                self._w,
-                alpha,
-                beta,
-                self.h_sub,
-            ]
-        )
-        ipar = np.array(
-            [self.max_dropper_iterations, self.max_events_per_step, int(self.hht)], dtype=np.int64
-        )
-        rec_t, rec_f = np.zeros(n_rec), np.zeros(n_rec)
-        rec_y = np.zeros((n_rec, self.pan.n))
-        rec_c = np.zeros(n_rec, dtype=bool)
-        rec_u = np.zeros((n_rec, self.structure.support_rows.shape[0]))
-        rec_j, rec_i = np.zeros(n_rec), np.zeros(n_rec)
-        rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
-        rec_u[0] = self.structure.support_rows @ state.s
         c = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-        s, sd, sdd = (c(a[ic]) for a in (state.s, state.sd, state.sdd))
-        dm, vm = c(state.s[im]), c(state.sd[im])
-        am = c(self._mess_acc_py(dm, vm, s, sd, state.slack))
-        st = (
+        am = self._messenger_acceleration(state)
+        return (
             float(state.t),
             float(state.force),
             bool(state.in_contact),
-            s,
-            sd,
-            sdd,
+            *(c(a[ic]) for a in (state.s, state.sd, state.sdd)),
             *(c(a) for a in (state.y, state.yd, state.ydd)),
             np.ascontiguousarray(state.slack, dtype=np.bool_),
-            dm,
-            vm,
-            am,
+            c(state.s[im]),
+            c(state.sd[im]),
+            c(am),
         )
-        k = 1
-        self.chunk_times = []
-        import time
 
-        with threadpool_limits(limits=1, user_api="blas"), flushed_subnormals():
-            while k <= n_steps:
-                k1 = min(k + self.chunk, n_steps + 1)
-                st, last = run_chunk(
-                    st, k, k1, n_steps, M, W, par, ipar,
-                    rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i,
-                )
-                self._collect(W)
-                self._raise(W)
-                if last > n_steps:
-                    break
-                k = k1
-                if progress is not None:
-                    progress(last, n_steps)
-        self.final_state = self._state_full(st)
-        count = min(self.counters["steps"] + 1, n_rec)
-        return rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, count
-
-    def _state_full(self, st) -> State:
+    def _state(self, st) -> State:
         t, force, contact, s, sd, sdd, y, yd, ydd, slack, dm, vm, am = st
-        ic, im = self._ic, self._im
         n = self.structure.n
         full = []
         for a, b in ((s, dm), (sd, vm), (sdd, am)):
             x = np.zeros(n)
-            x[ic], x[im] = a, b
+            x[self._ic], x[self._im] = a, b
             full.append(x)
-        self.final_messenger = (dm, vm, am)
         return State(
-            t=t, s=full[0], sd=full[1], sdd=full[2], y=y, yd=yd, ydd=ydd,
-            force=force, in_contact=contact, slack=slack,
+            t=t,
+            s=full[0],
+            sd=full[1],
+            sdd=full[2],
+            y=y,
+            yd=yd,
+            ydd=ydd,
+            force=force,
+            in_contact=contact,
+            slack=slack,
         )
