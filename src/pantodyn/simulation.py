@@ -413,12 +413,12 @@ def simulate(
         per[0] += (rec_y,)
     timings["post_s"] = time.perf_counter() - t0
     c = frictions[0]
-    # the sub-stepping solvers (modal-rk4, direct-explicit): their sub-steps and stable step,
-    # under their own config names; None for the others
+    # the sub-stepping solvers (modal-rk4, direct-explicit, direct-imex's messenger): their
+    # sub-steps and stable step, under their own config names; None for the others
     kind = getattr(engine, "substep_kind", None)
     substeps = {
         f"{k}_{what}": (cast(getattr(engine, attr)) if k == kind else None)
-        for k in ("rk4", "explicit")
+        for k in ("rk4", "explicit", "imex")
         for what, attr, cast in (
             ("substeps", "substeps", int),
             ("stable_step_s", "stable_step", float),
@@ -450,8 +450,8 @@ def simulate(
         "time_loop": "compiled" if hasattr(engine, "run_recorded") else "python",
         # why the compiled loop was not used although asked for (None: used, or not asked)
         "time_loop_refusal": refusal,
-        # modal-rk4 / direct-explicit: the sub-steps per time step it ran, and the stable step
-        # they keep to (rk4_substeps, rk4_stable_step_s, explicit_substeps, ...)
+        # modal-rk4 / direct-explicit / direct-imex: the sub-steps per time step it ran, and the
+        # stable step they keep to (rk4_substeps, rk4_stable_step_s, explicit_substeps, ...)
         **substeps,
         "max_constraint_error_m": float(engine.max_constraint_error),
         "max_constraint_drift_m": float(getattr(engine, "max_constraint_drift", 0.0)),

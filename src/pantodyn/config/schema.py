@@ -217,7 +217,9 @@ class Simulation(_Section):
     """The dynamic run: speed, solver, time step."""
 
     speed_kmh: float = Field(300.0, gt=0, description="[km/h] running speed")
-    solver: Literal["direct-newmark", "modal-rk4", "modal-newmark", "direct-explicit"] = Field(
+    solver: Literal[
+        "direct-newmark", "modal-rk4", "modal-newmark", "direct-explicit", "direct-imex"
+    ] = Field(
         "direct-newmark",
         description="'direct-newmark' (implicit Newmark on the full FE model, the reference), "
         "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4), "
@@ -225,7 +227,9 @@ class Simulation(_Section):
         "(the FE model with a lumped mass, explicit central differences: ~8x less CPU, force "
         "statistics within the accuracy criterion on the reference cases, the loss of contact "
         "0.1-0.4 point off; "
-        "docs/explicit.md)",
+        "docs/explicit.md) or 'direct-imex' (the contact wire as direct-newmark, the messenger "
+        "explicit on a lumped mass: ~2x less CPU in the dynamics, within the criterion on the "
+        "reference cases; one pantograph; docs/imex.md)",
     )
     time_step: float = Field(2e-4, gt=0, le=0.01, description="[s] time step")
     start_x: float | None = Field(
@@ -279,6 +283,12 @@ class Simulation(_Section):
         description="[-] direct-explicit only: central-difference sub-steps per time step; "
         "'auto' takes the fewest that keep each sub-step within 0.9 of the lumped model's "
         "stable step (damping included); a count too small for stability is refused",
+    )
+    imex_substeps: Annotated[int, Field(ge=1, le=10000)] | Literal["auto"] = Field(
+        "auto",
+        description="[-] direct-imex only: the explicit messenger's sub-steps per time step; "
+        "'auto' takes the fewest that keep each within 0.9 of the messenger's stable step "
+        "(damping included, the contact wire held); a count too small for stability is refused",
     )
     compiled: bool = Field(
         True,

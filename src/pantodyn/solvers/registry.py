@@ -35,6 +35,11 @@ SOLVERS = {
         "direct-explicit",
         "explicit central differences on the FE model with a lumped mass (no factorisation)",
     ),
+    "direct-imex": SolverInfo(
+        "direct-imex",
+        "the FE model partitioned: the contact wire as direct-newmark, the messenger explicit "
+        "on a lumped mass (one pantograph)",
+    ),
 }
 
 
@@ -130,6 +135,8 @@ def make_solver(
     )
     if name == "direct-explicit":
         return _explicit(cfg, cat, [pan], [contact], [0.0], common)
+    if name == "direct-imex":
+        return _imex(cfg, cat, pan, contact, integrator, common)
     if name == "direct-newmark":
         st = fe_structure(cat, cfg.damping)
         engine, refusal = _newmark_engine(cfg, st, contact)
@@ -191,6 +198,12 @@ def make_train_solver(
         alpha=sim.hht_alpha,
     )
     asked = getattr(sim, "compiled", True)
+    if name == "direct-imex":
+        raise ValueError(
+            f"train.pantograph_offsets = {list(offsets)}: simulation.solver = 'direct-imex' "
+            "runs one pantograph; a train runs with direct-explicit, direct-newmark, "
+            "modal-newmark or modal-rk4"
+        )
     if name == "direct-explicit":
         return _explicit(cfg, cat, pans, contacts, offsets, common)
     if name == "direct-newmark":
@@ -237,6 +250,37 @@ def _explicit(cfg: ModelConfig, cat: Catenary, pans, contacts, offsets, common) 
         cfg.damping,
         substeps=cfg.simulation.explicit_substeps,
         **common,
+    )
+    solver.compiled_refusal = None
+    return solver
+
+
+def _imex(cfg: ModelConfig, cat: Catenary, pan, contact, integrator, common) -> Solver:
+    """``direct-imex``: one pantograph, compatibility by a Lagrange multiplier, the FE
+    structure (refused otherwise, in one line naming the field). Imported here, as
+    :func:`_explicit`'s solver is."""
+    imposition = getattr(contact, "imposition", None)
+    if imposition != "lagrange":
+        what = (
+            "contact.law = 'penalty'"
+            if imposition == "penalty"
+            else f"contact.formulation = {imposition!r}"
+        )
+        raise ValueError(
+            f"{what}: simulation.solver = 'direct-imex' imposes compatibility by a Lagrange "
+            "multiplier only (contact.law = 'compatibility', contact.formulation = 'lagrange')"
+        )
+    integrator_name = integrator["integrator"]
+    if integrator_name not in ("newmark", "hht-alpha"):
+        raise ValueError(
+            f"simulation.integrator = {integrator_name!r}: direct-imex allows 'newmark' or "
+            "'hht-alpha'"
+        )
+    from .imex.solver import ImexSolver
+
+    st = fe_structure(cat, cfg.damping)
+    solver = ImexSolver(
+        st, pan, contact, substeps=cfg.simulation.imex_substeps, **integrator, **common
     )
     solver.compiled_refusal = None
     return solver
