@@ -68,14 +68,7 @@ from .layout import (
     _X0,
     BLOWUP_SOLVE,
 )
-from .state import (
-    messenger_correct,
-    messenger_load,
-    messenger_load_at,
-    messenger_predict,
-    state_e0,
-    with_accelerations,
-)
+from .state import MONOLITHIC, messenger_at, messenger_correct, messenger_load, messenger_predict
 from .wire import _local_solve, _reader_dot, _wire_at
 
 
@@ -103,10 +96,10 @@ def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd, rows, sparse):
 @kernel
 def _acc_contact(st, element, M, W, par):
     """Consistent accelerations in contact (NewmarkSolver._accelerations_lagrange)."""
-    t, s, sd, y, yd, slack = st[0], st[3], st[4], st[6], st[7], st[9]
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
     fac_M, pc = M[_FAC_M], M[_PC]
     pk, pf, invMp, gp = M[_PK], M[_PF], M[_INVMP], M[_GP]
-    B, e0, kslack = M[_B], state_e0(st, M), M[_KSLACK]
+    B, kslack = M[_B], M[_KSLACK]
     wval, w = W[3], W[4]
     v = par[_V]
     _wire_at(par[_X0] + v * t, element, M, W)
@@ -117,7 +110,7 @@ def _acc_contact(st, element, M, W, par):
     rhs_s = np.empty(m)
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
-    messenger_load_at(rhs_s, st, M, par)
+    e0 = messenger_at(rhs_s, st, M, par)  # (IMEX: the messenger's load added)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     for i in range(slack.shape[0]):
@@ -136,7 +129,8 @@ def _acc_contact(st, element, M, W, par):
     sdd_new = np.empty(m)
     for i in range(m):
         sdd_new[i] = x0_s[i] + lam * x1_s[i]
-    return with_accelerations(st, lam, True, sdd_new, x0_p + lam * x1_p)
+    ydd_new = x0_p + lam * x1_p
+    return (t, lam, True, s, sd, sdd_new, y, yd, ydd_new, slack) + st[MONOLITHIC:]
 
 
 @inlined
@@ -149,8 +143,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
     ``st`` with its contact force and slack set), and the constraint imposed at
     t_{n+1+alpha}: its time-dependent terms weighted like the forces, those of the start
     read on this piece's element (NewmarkSolver._step_lagrange's docstring)."""
-    t, s, sd, sdd, slack = st[0], st[3], st[4], st[5], st[9]
-    y, yd, ydd = st[6], st[7], st[8]
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
     fac_M, pm, pc, pf = M[_FAC_M], M[_PM], M[_PC], M[_PF]
     gp, B, kslack = M[_GP], M[_B], M[_KSLACK]
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
@@ -305,6 +298,5 @@ def _step_contact(st, h, element, M, W, par, ipar):
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
     )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
-    return messenger_correct(
-        (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack), mess, e0, M, par
-    )
+    new = (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
+    return new + messenger_correct(Q_s, Qd_s, slack, mess, e0, M, par)

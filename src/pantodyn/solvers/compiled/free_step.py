@@ -43,32 +43,25 @@ from .layout import (
     _WIRE_ROWS,
     BLOWUP_SOLVE,
 )
-from .state import (
-    messenger_correct,
-    messenger_load,
-    messenger_load_at,
-    messenger_predict,
-    state_e0,
-    with_accelerations,
-)
+from .state import MONOLITHIC, messenger_at, messenger_correct, messenger_load, messenger_predict
 
 
 @kernel
 def _acc_free(st, M, par):
     """Consistent accelerations in free flight (NewmarkSolver._accelerations, general path:
     the slack droppers' stiffness change on the right-hand side, the mass matrix)."""
-    s, sd, y, yd, slack = st[3], st[4], st[6], st[7], st[9]
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
     fac_M, pc = M[_FAC_M], M[_PC]
     pk, pf, invMp, B = M[_PK], M[_PF], M[_INVMP], M[_B]
-    e0, kslack = state_e0(st, M), M[_KSLACK]
+    kslack = M[_KSLACK]
     m = s.shape[0]
     rhs_s = np.zeros(m)
+    e0 = messenger_at(rhs_s, st, M, par)  # (IMEX: the messenger's load added)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
     Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
     for i in range(m):
         rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
-    messenger_load_at(rhs_s, st, M, par)
     for i in range(slack.shape[0]):
         if slack[i]:
             c = _row_dot(i, s, kslack[i], B, Bp, Bj, Bv)
@@ -76,15 +69,15 @@ def _acc_free(st, M, par):
                 _row_sub(rhs_s, c, i, B, Bp, Bj, Bv)
     rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
     sdd_new = banded_solve(fac_M, rhs_s)
-    return with_accelerations(st, 0.0, False, sdd_new, _small_mv(invMp, rhs_p))
+    ydd_new = _small_mv(invMp, rhs_p)
+    return (t, 0.0, False, s, sd, sdd_new, y, yd, ydd_new, slack) + st[MONOLITHIC:]
 
 
 @inlined
 def _step_free(st, h, M, W, par, ipar):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
-    t, s, sd, sdd, slack = st[0], st[3], st[4], st[5], st[9]
-    y, yd, ydd = st[6], st[7], st[8]
+    t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
     pm, pc, pf, B = M[_PM], M[_PC], M[_PF], M[_B]
     kslack = M[_KSLACK]
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
@@ -163,6 +156,5 @@ def _step_free(st, h, M, W, par, ipar):
         qdd = a0 * (Q_s[i] - s[i]) - a2 * sd[i] - a3 * sdd[i]
         Qdd_s[i] = qdd
         Qd_s[i] = sd[i] + h * (g1 * sdd[i] + gamma * qdd)
-    return messenger_correct(
-        (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack), mess, e0, M, par
-    )
+    new = (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
+    return new + messenger_correct(Q_s, Qd_s, slack, mess, e0, M, par)

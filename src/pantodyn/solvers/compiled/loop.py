@@ -41,7 +41,7 @@ from .layout import (
     OK,
     RUNAWAY,
 )
-from .state import messenger_finite, with_velocities
+from .state import MONOLITHIC
 from .wire import _local_solve, _reader_dot, _wire_at
 
 
@@ -52,7 +52,7 @@ def _impact(st, element, M, W, par):
     passed, a variable, not the constant True)."""
     cnt, fst, wval, w = W[0], W[1], W[3], W[4]
     cnt[_REGAINS] += 1
-    t, s, sd, yd = st[0], st[3], st[4], st[7]
+    t, force, contact, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
     pm = M[_PM]
     v, share = par[_V], par[_SHARE]
     _wire_at(par[_X0] + v * t, element, M, W)
@@ -67,7 +67,8 @@ def _impact(st, element, M, W, par):
     sd_new = sd + Minv_n * P
     yd_new = yd.copy()
     yd_new[0] -= share * P / pm[0]
-    return _acc_contact(with_velocities(st, sd_new, yd_new), element, M, W, par)
+    new = (t, force, contact, s, sd_new, sdd, y, yd_new, ydd, slack) + st[MONOLITHIC:]
+    return _acc_contact(new, element, M, W, par)
 
 
 @kernel
@@ -233,9 +234,8 @@ def run_chunk(
         if st[2]:
             fst[_ERR] = max(fst[_ERR], abs(_gap(st, np.int64(-1), M, W, par)))
         y = st[6]
-        if not (
-            _is_finite(st[3]) and messenger_finite(st) and _is_finite(y) and np.isfinite(st[1])
-        ):
+        # (IMEX: a non-finite messenger makes the contact wire's next solution non-finite)
+        if not (_is_finite(st[3]) and _is_finite(y) and np.isfinite(st[1])):
             err[0], err[1] = BLOWUP_STATE, st[0]
             return st, k
         if abs(y[0]) > 10.0:
