@@ -110,6 +110,21 @@ def stable_step(
     return 2.0 / w * (np.sqrt(1.0 + xi * xi) - xi), w
 
 
+def substep_count(dt, stable, substeps, safety, field: str, what: str) -> int:
+    """Sub-steps per time step ``dt`` [s] for a stable step ``stable`` [s]: "auto" the fewest
+    that keep each within ``safety`` of it; a count as given, refused (ValueError naming
+    ``field``) where its sub-step (``what``) exceeds the stable step."""
+    if substeps == "auto":
+        return max(1, int(np.ceil(dt / (safety * stable) - 1e-9)))
+    n = int(substeps)
+    if dt / n > stable:
+        raise ValueError(
+            f"{field} = {n}: {what} of {dt / n:.3g} s exceeds the stable step {stable:.3g} s; "
+            f"allowed: at least {int(np.ceil(dt / stable))} or 'auto'"
+        )
+    return n
+
+
 def pantograph_stable_step(mass, stiffness, damping) -> float:
     """The stable step [s] of a free pantograph chain (its own modes, damping included)."""
     dm = 1.0 / np.sqrt(mass)
@@ -265,17 +280,14 @@ class CentralDifferenceSolver:
         )
         pan_step = min(pantograph_stable_step(p.mass, p.stiffness, p.damping) for p in self.pans)
         self.stable_step = float(min(line_step, pan_step))
-        if substeps == "auto":
-            self.substeps = max(1, int(np.ceil(self.dt / (SAFETY * self.stable_step) - 1e-9)))
-        else:
-            self.substeps = int(substeps)
-            if self.dt / self.substeps > self.stable_step:
-                raise ValueError(
-                    f"simulation.explicit_substeps = {self.substeps}: a sub-step of "
-                    f"{self.dt / self.substeps:.3g} s exceeds the stable step "
-                    f"{self.stable_step:.3g} s; allowed: at least "
-                    f"{int(np.ceil(self.dt / self.stable_step))} or 'auto'"
-                )
+        self.substeps = substep_count(
+            self.dt,
+            self.stable_step,
+            substeps,
+            SAFETY,
+            "simulation.explicit_substeps",
+            "a sub-step",
+        )
 
     def _largest_mobility(self, ml_full: np.ndarray, free: np.ndarray) -> float:
         """An upper bound [1/kg] of the point mobility N M^-1 N^T of the contact wire plus

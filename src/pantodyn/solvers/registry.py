@@ -48,6 +48,17 @@ class CompiledLoopUnavailable(Note):
     cannot have it: it runs the Python loop (the same results to round-off, slower)."""
 
 
+def _not_lagrange(contact) -> str | None:
+    """The config field and value that keep a contact law from being imposed by a Lagrange
+    multiplier ("contact.law = 'penalty'", ...), or None where it is."""
+    imposition = getattr(contact, "imposition", None)
+    if imposition == "lagrange":
+        return None
+    if imposition == "penalty":
+        return "contact.law = 'penalty'"
+    return f"contact.formulation = {imposition!r}"
+
+
 def compiled_loop_refusal(cfg: ModelConfig, structure, contact) -> str | None:
     """Why ``modal-newmark`` or ``direct-newmark`` cannot run the compiled time loop
     (solvers.compiled) on this case, or None where it can. It needs Newmark's or HHT-alpha's
@@ -57,13 +68,8 @@ def compiled_loop_refusal(cfg: ModelConfig, structure, contact) -> str | None:
     integrator = getattr(sim, "integrator", "newmark")
     if integrator not in ("newmark", "hht-alpha"):
         return f"simulation.integrator = {integrator!r} has no compiled loop"
-    imposition = getattr(contact, "imposition", None)
-    if imposition != "lagrange":
-        what = (
-            "contact.law = 'penalty'"
-            if imposition == "penalty"
-            else f"contact.formulation = {imposition!r}"
-        )
+    what = _not_lagrange(contact)
+    if what is not None:
         return f"{what}: the compiled loop imposes compatibility by a Lagrange multiplier only"
     try:
         from .compiled.solver import supported
@@ -259,13 +265,8 @@ def _imex(cfg: ModelConfig, cat: Catenary, pan, contact, integrator, common) -> 
     """``direct-imex``: one pantograph, compatibility by a Lagrange multiplier, the FE
     structure (refused otherwise, in one line naming the field). Imported here, as
     :func:`_explicit`'s solver is."""
-    imposition = getattr(contact, "imposition", None)
-    if imposition != "lagrange":
-        what = (
-            "contact.law = 'penalty'"
-            if imposition == "penalty"
-            else f"contact.formulation = {imposition!r}"
-        )
+    what = _not_lagrange(contact)
+    if what is not None:
         raise ValueError(
             f"{what}: simulation.solver = 'direct-imex' imposes compatibility by a Lagrange "
             "multiplier only (contact.law = 'compatibility', contact.formulation = 'lagrange')"

@@ -110,36 +110,49 @@ class FastNewmarkSolver(NewmarkSolver):
 
     def _model(self):
         """The constant arrays the kernels read (see the tuple's unpacking in them)."""
-        st, pan = self.structure, self.pan
+        st = self.structure
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
-        a0, a1, *_ = self._coefficients(self.dt)
-        if self.hht:  # the step's matrix K + a1 C + a0/(1+alpha) M (NewmarkSolver._base)
-            a0 = a0 * self._kappa
         m = st.n
         fe = st.kind == "fe"
         if fe:
-            abK, abM, abC = (f(a) for a in self._band)
+            band = tuple(f(a) for a in self._band)
         else:
-            abK, abM, abC = (f(diagonal(A)[None, :]) for A in (st.K, st.M, st.C))
-        # contact-wire displacement and slope DOFs per node (-1 where not free)
-        mesh = st.cat.mesh
-        n_nodes = len(mesh.x)
-        base = DOF_PER_NODE * np.arange(n_nodes) + WIRE_OFFSET["contact_wire"]
-        dofs = np.stack([base, base + 1], axis=1)  # (n_nodes, 2)
+            band = tuple(f(diagonal(A)[None, :]) for A in (st.K, st.M, st.C))
+        dofs = self._wire_dofs()
         idx = st._free_index[dofs]
         if fe:
             wire_rows = np.zeros((0, 2, 0))
             wire_idx = np.ascontiguousarray(idx, dtype=np.int64)
         else:
             # their basis rows (zero where not free)
-            wire_rows = np.zeros((n_nodes, 2, m))
+            wire_rows = np.zeros((len(dofs), 2, m))
             ok = idx >= 0
             wire_rows[ok] = st.basis[idx[ok]]
             wire_idx = np.zeros((0, 2), dtype=np.int64)
-        wire_static = f(st.cat.static.u[dofs])
-        g_p = self._head_share()
+        return self._pack(
+            band,
+            wire_rows,
+            wire_idx,
+            _dense_or_csr(self._B, m, dense_rows=True),
+            _dense_or_csr(st.support_rows, m),
+        )
+
+    def _wire_dofs(self) -> np.ndarray:
+        """The contact wire's displacement and slope DOFs per node (n_nodes, 2), global."""
+        base = DOF_PER_NODE * np.arange(len(self.structure.cat.mesh.x))
+        base += WIRE_OFFSET["contact_wire"]
+        return np.stack([base, base + 1], axis=1)
+
+    def _pack(self, band, wire_rows, wire_idx, B_ops, support_ops) -> tuple:
+        """The model tuple (:mod:`.layout`) from the structure's band (K, M, C), the wire's
+        basis rows or free-DOF indices, and the droppers' and supports' row operators."""
+        st, pan = self.structure, self.pan
+        f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+        abK, abM, abC = band
+        a0, a1, *_ = self._coefficients(self.dt)
+        if self.hht:  # the step's matrix K + a1 C + a0/(1+alpha) M (NewmarkSolver._base)
+            a0 = a0 * self._kappa
         A_p = pan.stiffness + a0 * np.diag(pan.mass) + a1 * pan.damping
-        B_ops = _dense_or_csr(self._B, m, dense_rows=True)
         return (
             abM,
             abC,
@@ -150,15 +163,15 @@ class FastNewmarkSolver(NewmarkSolver):
             f(pan.stiffness),
             f(pan.force),
             f(np.linalg.inv(np.diag(pan.mass))),
-            f(g_p),
-            f(mesh.x),
+            f(self._head_share()),
+            f(st.cat.mesh.x),
             wire_rows,
             wire_idx,
-            wire_static,
+            f(st.cat.static.u[self._wire_dofs()]),
             *B_ops,
             f(self._static_elongation),
             f(self._slack_stiffness),
-            *_dense_or_csr(st.support_rows, m),
+            *support_ops,
             banded_cholesky(abK + a0 * abM + a1 * abC),
             f(np.linalg.inv(A_p)),
         )

@@ -12,9 +12,8 @@ from ...fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ...fem.lumping import lumped_mass
 from ...linalg.banded import banded_upper, common_band
 from ..base import State
-from ..compiled.band import banded_cholesky
 from ..compiled.solver import FastNewmarkSolver, _csr, _dense_or_csr
-from ..explicit import stable_step
+from ..explicit import stable_step, substep_count
 
 #: each messenger sub-step at most this share of its stable step ("auto")
 SAFETY = 0.9
@@ -92,17 +91,14 @@ class ImexSolver(FastNewmarkSolver):
         self.stable_step, self.omega_max = stable_step(
             self._ml, K[im][:, im], alpha * self._ml, beta
         )
-        if substeps == "auto":
-            self.substeps = max(1, int(np.ceil(self.dt / (SAFETY * self.stable_step) - 1e-9)))
-        else:
-            self.substeps = int(substeps)
-            if self.dt / self.substeps > self.stable_step:
-                raise ValueError(
-                    f"simulation.imex_substeps = {self.substeps}: a messenger sub-step of "
-                    f"{self.dt / self.substeps:.3g} s exceeds its stable step "
-                    f"{self.stable_step:.3g} s; allowed: at least "
-                    f"{int(np.ceil(self.dt / self.stable_step))} or 'auto'"
-                )
+        self.substeps = substep_count(
+            self.dt,
+            self.stable_step,
+            substeps,
+            SAFETY,
+            "simulation.imex_substeps",
+            "a messenger sub-step",
+        )
         #: the messenger's longest sub-step [s]: a piece of a step is cut into as many
         #: sub-steps of at most this
         self.h_sub = self.dt / self.substeps
@@ -110,50 +106,30 @@ class ImexSolver(FastNewmarkSolver):
     def _model(self):
         """FastNewmarkSolver's arrays on the contact wire's DOFs, then the messenger's
         (:mod:`.layout`)."""
-        st, pan = self.structure, self.pan
+        st = self.structure
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
         ic, im = self._ic, self._im
         mc = len(ic)
         K, Mm, C = (sp.csr_matrix(A) for A in (st.K, st.M, st.C))
         if abs(Mm[ic][:, im]).sum() != 0.0:
             raise ValueError("direct-imex: the mass matrix couples the two wires")
-        abK, abM, abC = (f(a) for a in common_band(K[ic][:, ic], Mm[ic][:, ic], C[ic][:, ic]))
-        a0, a1, *_ = self._coefficients(self.dt)
-        if self.hht:
-            a0 = a0 * self._kappa
-        mesh = st.cat.mesh
-        base = DOF_PER_NODE * np.arange(len(mesh.x)) + WIRE_OFFSET["contact_wire"]
-        dofs = np.stack([base, base + 1], axis=1)
-        idx = st._free_index[dofs]
+        band = common_band(K[ic][:, ic], Mm[ic][:, ic], C[ic][:, ic])
+        idx = st._free_index[self._wire_dofs()]
         local = -np.ones(st.n, dtype=np.int64)
         local[ic] = np.arange(mc)
         wire_idx = np.where(idx >= 0, local[np.maximum(idx, 0)], -1).astype(np.int64)
-        A_p = pan.stiffness + a0 * np.diag(pan.mass) + a1 * pan.damping
         B = sp.csr_matrix(self._B)
         support_rows = sp.csr_matrix(st.support_rows)
         if abs(support_rows[:, im]).sum() != 0.0:
             raise ValueError("direct-imex: a support or steady arm holds the messenger")
         return (
-            abM,
-            abC,
-            abK,
-            banded_cholesky(abM),
-            f(pan.mass),
-            f(pan.damping),
-            f(pan.stiffness),
-            f(pan.force),
-            f(np.linalg.inv(np.diag(pan.mass))),
-            f(self._head_share()),
-            f(mesh.x),
-            np.zeros((0, 2, 0)),
-            wire_idx,
-            f(st.cat.static.u[dofs]),
-            *_dense_or_csr(B[:, ic].tocsr(), mc, dense_rows=True),
-            f(self._static_elongation),
-            f(self._slack_stiffness),
-            *_dense_or_csr(support_rows[:, ic], mc),
-            banded_cholesky(abK + a0 * abM + a1 * abC),
-            f(np.linalg.inv(A_p)),
+            *self._pack(
+                tuple(f(a) for a in band),
+                np.zeros((0, 2, 0)),
+                wire_idx,
+                _dense_or_csr(B[:, ic].tocsr(), mc, dense_rows=True),
+                _dense_or_csr(support_rows[:, ic], mc),
+            ),
             *_coo(K[ic][:, im]),
             *_coo(K[im][:, ic]),
             f(banded_upper(K[im][:, im])),
@@ -198,21 +174,9 @@ class ImexSolver(FastNewmarkSolver):
 
     def _state(self, st) -> State:
         t, force, contact, s, sd, sdd, y, yd, ydd, slack, dm, vm, am = st
-        n = self.structure.n
         full = []
         for a, b in ((s, dm), (sd, vm), (sdd, am)):
-            x = np.zeros(n)
+            x = np.zeros(self.structure.n)
             x[self._ic], x[self._im] = a, b
             full.append(x)
-        return State(
-            t=t,
-            s=full[0],
-            sd=full[1],
-            sdd=full[2],
-            y=y,
-            yd=yd,
-            ydd=ydd,
-            force=force,
-            in_contact=contact,
-            slack=slack,
-        )
+        return super()._state((t, force, contact, *full, y, yd, ydd, slack))
