@@ -61,3 +61,18 @@ def test_the_loops_cache_folder_carries_the_sources_stamp():
     folder = Path(loop.run_chunk._cache.cache_path)
     if jit.uncached is None and folder.is_dir():
         assert (folder / jit.STAMP).read_text().strip() == jit.sources_digest()
+
+
+def test_the_digest_follows_the_imex_messenger(tmp_path, monkeypatch):
+    """direct-imex's messenger kernels are inlined into the loop's steps (compiled.state's
+    hooks): an edit of them changes the digest too."""
+    package = Path(jit.__file__).resolve().parent
+    for name in ("compiled", *jit.INLINED_FROM):
+        (tmp_path / name).mkdir()
+        for f in (package.parent / name).glob("*.py"):
+            (tmp_path / name / f.name).write_bytes(f.read_bytes())
+    monkeypatch.setattr(jit, "__file__", str(tmp_path / "compiled" / "jit.py"))
+    before = jit.sources_digest()
+    messenger = tmp_path / "imex" / "messenger.py"
+    messenger.write_text(messenger.read_text() + "\n# an edit\n")
+    assert jit.sources_digest() != before

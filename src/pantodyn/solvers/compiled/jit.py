@@ -86,12 +86,20 @@ STAMP = "pantodyn-sources.sha256"
 _checked: set[str] = set()
 
 
+#: the folders (beside this package's) whose sources reach the loop: direct-imex's messenger
+#: kernels are inlined into its steps through :mod:`.state`'s hooks
+INLINED_FROM = ("imex",)
+
+
 def sources_digest() -> str:
-    """SHA-256 (hex) of this package's sources: every ``.py`` file of its folder, by name and
-    content (a change anywhere may reach the loop through an inlined function)."""
+    """SHA-256 (hex) of this package's sources and of :data:`INLINED_FROM`'s: every ``.py``
+    file of those folders, by name and content (a change anywhere may reach the loop through an
+    inlined function)."""
+    here = Path(__file__).resolve().parent
     h = hashlib.sha256()
-    for f in sorted(Path(__file__).resolve().parent.glob("*.py")):
-        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    for folder in (here, *(here.parent / name for name in INLINED_FROM)):
+        for f in sorted(folder.glob("*.py")):
+            h.update(f"{folder.name}/{f.name}".encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
 
