@@ -183,6 +183,7 @@ def test_head_on_the_wire_in_contact(monkeypatch):
         (["contact.law=penalty"], "contact.law = 'penalty'"),
         (["contact.formulation=elimination"], "contact.formulation = 'elimination'"),
         (["train.pantograph_offsets=[0.0, 50.0]"], "train.pantograph_offsets"),
+        (["damping.kind=modal", "damping.ratio=0.01"], "damping.kind = 'modal'"),
     ],
 )
 @pytest.mark.filterwarnings("ignore::pantodyn.simulation.ShortRunIn")  # a short line: said

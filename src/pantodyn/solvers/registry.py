@@ -262,20 +262,19 @@ def _explicit(cfg: ModelConfig, cat: Catenary, pans, contacts, offsets, common) 
 
 
 def _imex(cfg: ModelConfig, cat: Catenary, pan, contact, integrator, common) -> Solver:
-    """``direct-imex``: one pantograph, compatibility by a Lagrange multiplier, the FE
-    structure (refused otherwise, in one line naming the field). Imported here, as
-    :func:`_explicit`'s solver is."""
+    """``direct-imex``: one pantograph, compatibility by a Lagrange multiplier, Rayleigh
+    damping, the FE structure (refused otherwise, in one line naming the field). Imported
+    here, as :func:`_explicit`'s solver is."""
     what = _not_lagrange(contact)
     if what is not None:
         raise ValueError(
             f"{what}: simulation.solver = 'direct-imex' imposes compatibility by a Lagrange "
             "multiplier only (contact.law = 'compatibility', contact.formulation = 'lagrange')"
         )
-    integrator_name = integrator["integrator"]
-    if integrator_name not in ("newmark", "hht-alpha"):
+    if cfg.damping.kind != "rayleigh":
         raise ValueError(
-            f"simulation.integrator = {integrator_name!r}: direct-imex allows 'newmark' or "
-            "'hht-alpha'"
+            f"damping.kind = {cfg.damping.kind!r}: simulation.solver = 'direct-imex' damps the "
+            "explicit messenger by Rayleigh damping only (damping.kind = 'rayleigh')"
         )
     from .imex.solver import ImexSolver
 
