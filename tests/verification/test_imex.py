@@ -85,6 +85,20 @@ def test_agrees_with_direct_newmark_on_a_short_line(short_runs):
     assert newmark.solver_settings["imex_substeps"] is None
 
 
+def test_newmark_integrator_agrees_with_direct_newmark():
+    """Newmark's integrator (gamma 0.55) instead of HHT-alpha: its branches of the shared
+    steps, with the messenger's load unweighted by alpha; the same bounds as above."""
+    newmark = SHORT + ["simulation.integrator=newmark"]
+    imex = simulate(pantodyn.load_config("en50318-2002", newmark), solver="direct-imex")
+    reference = simulate(pantodyn.load_config("en50318-2002", newmark), solver="direct-newmark")
+    assert imex.solver_settings["integrator"] == "newmark"
+    errors = criterion_errors(imex.statistics, reference.statistics)
+    loss = errors.pop("loss_pct")
+    assert max(errors.values()) <= 0.5, errors  # measured: <= 0.17 (the actual minimum)
+    # measured: 0.91, three of the section's 3300 samples (one sample is 0.3 tolerance)
+    assert loss <= 1.0, loss
+
+
 def test_subcycling_agrees_with_the_single_step(short_runs):
     one, four = short_runs[1], short_runs[4]
     assert four.solver_settings["imex_substeps"] == 4
