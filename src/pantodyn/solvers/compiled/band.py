@@ -207,6 +207,13 @@ _WINDOW = 8
 _BLOCK = 512
 
 
+@inlined
+def _scatter_sub(y, rows, values):
+    """y[rows[q]] -= values[q] in place (a load given by its entries; none: nothing)."""
+    for q in range(rows.shape[0]):
+        y[rows[q]] -= values[q]
+
+
 @entry
 def _band_mv(ab, x):
     """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),

@@ -21,6 +21,7 @@ from .band import (
     _is_finite,
     _rows_dot,
     _rows_t_dot,
+    _scatter_sub,
     _small_mv,
     banded_solve,
 )
@@ -68,7 +69,7 @@ from .layout import (
     _X0,
     BLOWUP_SOLVE,
 )
-from .state import MONOLITHIC, messenger_at, messenger_correct, messenger_load, messenger_predict
+from .state import MONOLITHIC, messenger_at
 from .wire import _local_solve, _reader_dot, _wire_at
 
 
@@ -134,7 +135,7 @@ def _acc_contact(st, element, M, W, par):
 
 
 @inlined
-def _step_contact(st, h, element, M, W, par, ipar):
+def _step_contact(st, h, element, drive, M, W, par, ipar):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
     slack-dropper active set (Woodbury), the projection.
 
@@ -153,9 +154,10 @@ def _step_contact(st, h, element, M, W, par, ipar):
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
-    # the droppers' elongation offset at t_{n+1} and t_n: the model's (monolithic) or moved
-    # by the messenger's explicit predictor (IMEX: compiled.state)
-    e0, e0_0, mess = messenger_predict(st, h, M, par)
+    # the droppers' elongation offset at t_{n+1} and t_n and the messenger's load on the
+    # structure: the model's and none (monolithic) or from the messenger's explicit predictor
+    # (IMEX; compiled.state.messenger_predict)
+    e0, e0_0, load_rows, load_values = drive
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], par[_GAMMA])
     m = s.shape[0]
     # where the wire's readers are nonzero (the FE element's free DOFs; the start's and the
@@ -220,8 +222,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
-    w_prev = wgt if hht else 0.0
-    messenger_load(rhs_s, st, mess, w_prev, M, par)
+    _scatter_sub(rhs_s, load_rows, load_values)
     if h == dt:
         x1_s = _local_solve(
             fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP]
@@ -285,7 +286,7 @@ def _step_contact(st, h, element, M, W, par, ipar):
         cnt[_UNSETTLED] += 1
     if not (_is_finite(Q_s) and _is_finite(Q_p)):
         err[0], err[1] = BLOWUP_SOLVE, t1
-        return st
+        return st[:MONOLITHIC]
     Qdd_s, Qd_s = np.empty(m), np.empty(m)
     for i in range(m):
         Qdd_s[i] = a0 * Q_s[i] - hM_s[i]
@@ -298,5 +299,4 @@ def _step_contact(st, h, element, M, W, par, ipar):
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
     )
     fst[_DRIFT] = max(fst[_DRIFT], drift)
-    new = (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
-    return new + messenger_correct(Q_s, Qd_s, slack, mess, e0, M, par)
+    return (t1, lam, True, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

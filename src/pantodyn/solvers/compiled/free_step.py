@@ -5,7 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _any, _band_mv, _equal, _is_finite, _rows_t_dot, _small_mv, banded_solve
+from .band import (
+    _any,
+    _band_mv,
+    _equal,
+    _is_finite,
+    _rows_t_dot,
+    _scatter_sub,
+    _small_mv,
+    banded_solve,
+)
 from .droppers import (
     _dropper_slack,
     _row_dot,
@@ -43,7 +52,7 @@ from .layout import (
     _WIRE_ROWS,
     BLOWUP_SOLVE,
 )
-from .state import MONOLITHIC, messenger_at, messenger_correct, messenger_load, messenger_predict
+from .state import MONOLITHIC, messenger_at
 
 
 @kernel
@@ -74,7 +83,7 @@ def _acc_free(st, M, par):
 
 
 @inlined
-def _step_free(st, h, M, W, par, ipar):
+def _step_free(st, h, drive, M, W, par, ipar):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
@@ -87,8 +96,9 @@ def _step_free(st, h, M, W, par, ipar):
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)
-    # the droppers' elongation offset at t_{n+1} and t_n (IMEX: the messenger predicted)
-    e0, e0_0, mess = messenger_predict(st, h, M, par)
+    # the droppers' elongation offset at t_{n+1} and t_n and the messenger's load (as in
+    # contact_step._step_contact)
+    e0, e0_0, load_rows, load_values = drive
     a0, a1, a2, a3, a4, a5 = _coefficients(h, par[_BETA], gamma)
     # (the inertia's coefficient first: a conditional expression inside the call would make
     # numba merge the arguments before it, M among them, over its two branches: a copy of M)
@@ -117,8 +127,7 @@ def _step_free(st, h, M, W, par, ipar):
         for i in range(m):
             base[i] = MhM[i] + ChC[i]
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
-    w_prev = wgt if hht else 0.0
-    messenger_load(base, st, mess, w_prev, M, par)
+    _scatter_sub(base, load_rows, load_values)
     # the pantograph alone: its solution does not depend on the slack set
     Q_p = _small_mv(inv_p, rhs_p)
     Qdd_p = a0 * (Q_p - y) - a2 * yd - a3 * ydd
@@ -149,12 +158,11 @@ def _step_free(st, h, M, W, par, ipar):
         cnt[_UNSETTLED] += 1
     if not (_is_finite(Q_s) and _is_finite(Q_p)):
         err[0], err[1] = BLOWUP_SOLVE, t1
-        return st
+        return st[:MONOLITHIC]
     Qdd_s, Qd_s = np.empty(m), np.empty(m)
     g1 = 1.0 - gamma
     for i in range(m):
         qdd = a0 * (Q_s[i] - s[i]) - a2 * sd[i] - a3 * sdd[i]
         Qdd_s[i] = qdd
         Qd_s[i] = sd[i] + h * (g1 * sdd[i] + gamma * qdd)
-    new = (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)
-    return new + messenger_correct(Q_s, Qd_s, slack, mess, e0, M, par)
+    return (t1, 0.0, False, Q_s, Qd_s, Qdd_s, Q_p, Qd_p, Qdd_p, slack)

@@ -41,7 +41,7 @@ from .layout import (
     OK,
     RUNAWAY,
 )
-from .state import MONOLITHIC
+from .state import MONOLITHIC, messenger_correct, messenger_predict
 from .wire import _local_solve, _reader_dot, _wire_at
 
 
@@ -182,10 +182,14 @@ def run_chunk(
                             break
                         hp = rest
                 contact = st[2]
+                # (IMEX: the messenger predicted for the step, corrected after it; the
+                # monolithic state: nothing; compiled.state)
+                drive, mess = messenger_predict(st, hp, M, par, ipar)
                 if contact:
-                    new = _step_contact(st, hp, e, M, W, par, ipar)
+                    new = _step_contact(st, hp, e, drive, M, W, par, ipar)
                 else:
-                    new = _step_free(st, hp, M, W, par, ipar)
+                    new = _step_free(st, hp, drive, M, W, par, ipar)
+                new = new + messenger_correct(new[3], new[4], new[9], mess, drive[0], M, par)
                 if kind == _LAST:
                     _piece(fst, st[0], st[1], new[0], new[1])
                     st = new

@@ -19,6 +19,7 @@ with only its own steps.
 
 from __future__ import annotations
 
+import numpy as np
 from numba.core import types
 from numba.extending import overload
 
@@ -34,17 +35,13 @@ def _imex(st) -> bool:
     return len(st) > MONOLITHIC
 
 
-def messenger_predict(st, h, M, par):
-    """(e0 at t_{n+1}, e0 at t_n, the messenger's prediction) for a step h from ``st``: the
-    droppers' static elongation with the messenger's ends where the explicit predictor puts
-    them (IMEX) or the model's (monolithic), and what :func:`messenger_load` and
-    :func:`messenger_correct` need."""
-
-
-def messenger_load(rhs, st, mess, w_prev, M, par):
-    """IMEX: the messenger's load on the contact wire added to a step's right-hand side, in
-    place, -K_cm (d + beta v) at t_{n+1} and, with HHT-alpha, ``w_prev`` (alpha / (1 + alpha))
-    of it at t_n; monolithic: nothing."""
+def messenger_predict(st, h, M, par, ipar):
+    """What a step of length h from ``st`` needs from the messenger, and its prediction:
+    ``((e0 at t_{n+1}, e0 at t_n, load rows, load values), mess)``. e0 is the droppers' static
+    elongation, the model's (monolithic) or with the messenger's ends where the explicit
+    predictor puts them (IMEX); the load is the messenger's on the contact wire, given by its
+    entries, which the steps subtract from their right-hand side (none for the monolithic
+    state); ``mess`` is what :func:`messenger_correct` needs."""
 
 
 def messenger_correct(s, sd, slack, mess, e0, M, par):
@@ -58,33 +55,17 @@ def messenger_at(rhs, st, M, par):
 
 
 @overload(messenger_predict, inline="always")
-def _ov_messenger_predict(st, h, M, par):
+def _ov_messenger_predict(st, h, M, par, ipar):
     if not _imex(st):
 
-        def monolithic(st, h, M, par):
-            return M[_E0], M[_E0], 0.0
+        def monolithic(st, h, M, par, ipar):
+            return (M[_E0], M[_E0], np.empty(0, dtype=np.int64), np.empty(0)), 0.0
 
         return monolithic
     from ..imex.messenger import predict
 
-    def partitioned(st, h, M, par):
-        return predict(st, h, M, par)
-
-    return partitioned
-
-
-@overload(messenger_load, inline="always")
-def _ov_messenger_load(rhs, st, mess, w_prev, M, par):
-    if not _imex(st):
-
-        def monolithic(rhs, st, mess, w_prev, M, par):
-            return None
-
-        return monolithic
-    from ..imex.messenger import load
-
-    def partitioned(rhs, st, mess, w_prev, M, par):
-        load(rhs, st, mess, w_prev, M, par)
+    def partitioned(st, h, M, par, ipar):
+        return predict(st, h, M, par, ipar)
 
     return partitioned
 

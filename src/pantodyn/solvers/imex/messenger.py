@@ -28,8 +28,9 @@ import numpy as np
 
 from ..compiled.band import _band_mv, _csr_mv
 from ..compiled.droppers import _row_dot
+from ..compiled.integrator import _step_length
 from ..compiled.jit import kernel
-from ..compiled.layout import _B, _BJ, _BP, _BV, _E0, _KSLACK
+from ..compiled.layout import _B, _BJ, _BP, _BV, _DT, _E0, _HHT, _KSLACK, _WGT
 from .layout import (
     _ABKMM,
     _BM_J,
@@ -133,27 +134,27 @@ def _subcycle(dm, vm, am, s, sd, sdd, slack, h, M, par):
 
 
 @kernel
-def predict(st, h, M, par):
-    """The hook ``messenger_predict``: (e0 at t_{n+1}, e0 at t_n, (d_{n+1}, v~, d + beta v~,
-    tau)) for a step h from the state ``st``."""
+def predict(st, h, M, par, ipar):
+    """The hook ``messenger_predict`` for a step h from the state ``st``: ((e0 at t_{n+1},
+    e0 at t_n, K_cm's rows, the load's values), (d_{n+1}, v~, d + beta v~, tau)). The load's
+    values are K_cm (d + beta v) at t_{n+1} (predicted) less, with HHT-alpha, alpha / (1 +
+    alpha) of it at t_n (the previous-step forces' weight), over K_cm's entries."""
     s, sd, sdd, slack, dm, vm, am = st[3], st[4], st[5], st[9], st[10], st[11], st[12]
+    h = _step_length(h, par[_DT])
     mess = _subcycle(dm, vm, am, s, sd, sdd, slack, h, M, par)
-    return e0_at(mess[0], M), e0_at(dm, M), mess
-
-
-@kernel
-def load(rhs, st, mess, w_prev, M, par):
-    """The hook ``messenger_load``: rhs -= K_cm (d + beta v) at t_{n+1} (predicted), and
-    rhs += w_prev K_cm (d + beta v) at t_n (HHT-alpha's previous-step forces)."""
+    dm1, vt = mess[0], mess[1]
     b, Kr, Kc, Kv = par[_RB], M[_KCM_P], M[_KCM_J], M[_KCM_V]
-    if w_prev != 0.0:
-        _coupling_sub(rhs, st[10], st[11], b, -w_prev, Kr, Kc, Kv)
-    _coupling_sub(rhs, mess[0], mess[1], b, 1.0, Kr, Kc, Kv)
+    w_prev = par[_WGT] if ipar[_HHT] != 0 else 0.0
+    values = np.empty(Kr.shape[0])
+    for q in range(Kr.shape[0]):
+        j = Kc[q]
+        values[q] = Kv[q] * (dm1[j] + b * vt[j]) - w_prev * (Kv[q] * (dm[j] + b * vm[j]))
+    return (e0_at(dm1, M), e0_at(dm, M), Kr, values), mess
 
 
 @kernel
 def load_at(rhs, dm, vm, M, par):
-    """The hook ``messenger_load_at``: rhs -= K_cm (d + beta v) at the state."""
+    """The load of the hook ``messenger_at``: rhs -= K_cm (d + beta v) at the state."""
     _coupling_sub(rhs, dm, vm, par[_RB], 1.0, M[_KCM_P], M[_KCM_J], M[_KCM_V])
 
 
