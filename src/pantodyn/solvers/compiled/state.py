@@ -1,4 +1,4 @@
-"""The state tuple of the compiled loop, and the messenger's hooks in the steps.
+"""The state tuple of the compiled loop, and the messenger's hooks in it.
 
 Two solvers run :func:`~.loop.run_chunk` and its steps, told apart by the state's length:
 
@@ -8,13 +8,17 @@ Two solvers run :func:`~.loop.run_chunk` and its steps, told apart by the state'
   DOFs, then ``(dm, vm, am)``, the messenger's displacement, velocity and acceleration,
   integrated explicitly.
 
-The steps call the hooks below where the partitioned step differs from the monolithic one.
-Each is a Python stub with a numba overload chosen at compile time on the state's type: for
-the ten-entry state they do nothing (return the model's own arrays, or their arguments), so
-the monolithic steps compute what they did, to the last bit; for the thirteen-entry state they
-call the messenger's kernels (:mod:`pantodyn.solvers.imex.messenger`, imported only when a
-thirteen-entry state is compiled). ``run_chunk`` is therefore compiled once per solver, each
-with only its own steps.
+``run_chunk`` calls :func:`messenger_predict` before each step and :func:`messenger_correct`
+after it, the consistent accelerations :func:`messenger_at`; the steps take what the
+prediction gives as data (the droppers' elongations, the messenger's load by its entries) and
+carry ``st[MONOLITHIC:]`` through. Each hook is a Python stub with a numba overload, inlined,
+chosen at compile time on the state's type: for the ten-entry state they do nothing (the
+model's elongations, no load, nothing appended), so the monolithic steps compute what they
+did, to the last bit; for the thirteen-entry state they call the messenger's kernels
+(:mod:`pantodyn.solvers.imex.messenger`, imported only when a thirteen-entry state is
+compiled). ``run_chunk`` is therefore compiled once per solver, each with only its own steps.
+The hooks are few and outside the steps on purpose: each inlined overload in ``run_chunk``
+costs about 0.3 s of the first run's compile.
 """
 
 from __future__ import annotations
