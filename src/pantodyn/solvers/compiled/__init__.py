@@ -30,6 +30,9 @@ only the structure's arrays differ. The modules, bottom up:
 - :mod:`.contact_step` — the constrained step in contact (the multiplier, the active set, the
   projection) and the consistent accelerations in contact;
 - :mod:`.free_step` — the step and the accelerations in free flight;
+- :mod:`.state` — the state tuple, and the hooks through which ``direct-imex``'s explicit
+  messenger (:mod:`pantodyn.solvers.imex`) runs in the same loop and steps (nothing for the
+  monolithic state);
 - :mod:`.loop` — the time loop: steps cut at mesh nodes, contact loss and regain located in
   the step, the checks and the record, all in :func:`~.loop.run_chunk`, into which the two
   steps are inlined once each;
@@ -38,7 +41,8 @@ only the structure's arrays differ. The modules, bottom up:
   in chunks and raises the Python path's errors.
 
 A state is a tuple ``(t, force, in_contact, s, sd, sdd, y, yd, ydd, slack)`` of fresh arrays,
-as the Python ``State``. The results equal the Python path's to round-off (the same
+as the Python ``State`` (``direct-imex``: the contact wire's DOFs, then the messenger's
+``dm, vm, am``; :mod:`.state`). The results equal the Python path's to round-off (the same
 operations; sums and products in another order: vectorised reductions, band against CSR
 products, loops against LAPACK's substitutions).
 
