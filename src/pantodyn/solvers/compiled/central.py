@@ -116,6 +116,16 @@ def _element(xs, x, e, counters):
 
 
 @kernel
+def _head_at(xs, x, elem, j, counters, N):
+    """Head j at x [m]: its element (searched forward from its last one, and kept), the
+    contact wire's displacement DOFs there in kind-major order (i0: w_e, i1: w'_e) and the
+    Hermite weights (:func:`_hermite`)."""
+    e = _element(xs, x, elem[j], counters)
+    elem[j] = e
+    return e, 2 * N + e, 3 * N + e, _hermite(xs, x, e)
+
+
+@kernel
 def _account(j, force, contact, lam, fint, counters, h):
     """Head j's sub-step ends with the contact force ``force`` [N] (0: in flight): its force,
     its contact state, a loss or regain counted, its force integral [N s]."""
@@ -191,11 +201,8 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
             if penalty:
                 for j in range(n_h):
                     x = x_start + v * tk[0] - offs[j]
-                    e = _element(xs, x, elem[j], counters)
-                    elem[j] = e
-                    n0, n1, n2, n3, d0, d1, d2, d3 = _hermite(xs, x, e)
-                    i0 = 2 * N + e
-                    i1 = 3 * N + e
+                    e, i0, i1, wts = _head_at(xs, x, elem, j, counters, N)
+                    n0, n1, n2, n3, d0, d1, d2, d3 = wts
                     z = n0 * (wst[e, 0] + X[i0]) + n1 * (wst[e, 1] + X[i1])
                     z += n2 * (wst[e + 1, 0] + X[i0 + 1]) + n3 * (wst[e + 1, 1] + X[i1 + 1])
                     slope = d0 * (wst[e, 0] + X[i0]) + d1 * (wst[e, 1] + X[i1])
@@ -221,11 +228,8 @@ def run_chunk(state, k0, k1, model, par, counters, err, rec_t, rec_f, rec_c, rec
                 continue
             for j in range(n_h):
                 x = x_start + v * tk[0] - offs[j]
-                e = _element(xs, x, elem[j], counters)
-                elem[j] = e
-                n0, n1, n2, n3, _, _, _, _ = _hermite(xs, x, e)
-                i0 = 2 * N + e
-                i1 = 3 * N + e
+                e, i0, i1, wts = _head_at(xs, x, elem, j, counters, N)
+                n0, n1, n2, n3 = wts[0], wts[1], wts[2], wts[3]
                 zs = n0 * wst[e, 0] + n1 * wst[e, 1] + n2 * wst[e + 1, 0] + n3 * wst[e + 1, 1]
                 wz = n0 * X[i0] + n1 * X[i1] + n2 * X[i0 + 1] + n3 * X[i1 + 1]
                 hd = heads[j]
