@@ -49,7 +49,6 @@ from .layout import (
     _FAC_M,
     _GAMMA,
     _GP,
-    _HHT,
     _INVMP,
     _ITER,
     _KAP,
@@ -135,7 +134,7 @@ def _acc_contact(st, element, M, W, par):
 
 
 @inlined
-def _step_contact(st, h, element, drive, M, W, par, ipar):
+def _step_contact(st, h, element, drive, M, W, par, ipar, newmark):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
     slack-dropper active set (Woodbury), the projection.
 
@@ -150,7 +149,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar):
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     v, dt = par[_V], par[_DT]
-    hht = ipar[_HHT] != 0
+    hht = newmark is None  # (HHT-alpha: the Newmark branches pruned before typing; loop.py)
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)

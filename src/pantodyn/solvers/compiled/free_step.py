@@ -37,7 +37,6 @@ from .layout import (
     _DT,
     _FAC_M,
     _GAMMA,
-    _HHT,
     _INVMP,
     _ITER,
     _KAP,
@@ -83,7 +82,7 @@ def _acc_free(st, M, par):
 
 
 @inlined
-def _step_free(st, h, drive, M, W, par, ipar):
+def _step_free(st, h, drive, M, W, par, ipar, newmark):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
@@ -92,7 +91,7 @@ def _step_free(st, h, drive, M, W, par, ipar):
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     cnt, fst, wkey, wval, w, err, ckey, cn, Zc, Wtc, Sc, Sinvc = W[:12]
     dt, gamma = par[_DT], par[_GAMMA]
-    hht = ipar[_HHT] != 0
+    hht = newmark is None  # (HHT-alpha: the Newmark branches pruned before typing; loop.py)
     kap, wgt = par[_KAP], par[_WGT]
     t1 = t + h
     h = _step_length(h, dt)

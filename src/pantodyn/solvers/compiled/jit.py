@@ -22,13 +22,32 @@ What costs compile time in numba (0.68, measured on this loop):
   the first run, linked into the loop's module as well): the loop's small dense algebra
   (the slack droppers' Woodbury capacitance, the pantograph block) is loops instead
   (:func:`~.band._small_inv`, :func:`~.band._rows_dot`, :func:`~.band._rows_t_dot`), which
-  took the first run's compile from 30.3 to 26.5 s on this machine.
+  took the first run's compile from 30.3 to 26.5 s on this machine;
+- numba's default error model ("python") guards every division with a zero check that raises
+  ``ZeroDivisionError`` (code for the check and for building the exception): the kernels use
+  the "numpy" model, where a division by zero gives inf or NaN, as in numpy. Nothing in the
+  loop relies on the exception: a zero pivot or an empty step would already make the state
+  non-finite, which the loop's check reports as a blow-up (``BLOWUP_SOLVE``/``BLOWUP_STATE``);
+- a branch numba types is lowered and optimised whether or not it is ever taken. The steps'
+  Newmark-only branches are pruned before typing in HHT-alpha runs (the presets'
+  integrator): :func:`~.loop.run_chunk` takes a marker ``newmark``, None for HHT-alpha (an
+  int for Newmark), and the steps test ``newmark is None``. numba's dead-branch pruning
+  removes a branch on ``x is None`` where x is an argument of type None, also through the
+  steps inlined into the loop (their arguments are the loop's). A Newmark run compiles both
+  branches (and takes its own), as before.
+
+Together the last two took the first run's extra time from 32.7 to 26.5 s (direct-newmark)
+and from 37.6 to 33.7 s (direct-imex) in this venv at load 0.5-0.9
+(``benchmarks/bench_first_run.py``; docs/performance.md, eleventh session). The
+statistics of the main job are identical to the last digit.
 
 What did not help (measured): passing a kernel only the arrays it reads instead of the model
-tuple (no change), numba's optimisation level 1 or 2 instead of 3 (within 1 s). Compiling
-only the integrator a run uses (HHT-alpha's branches or Newmark's, not both) would save
-about 2 s (the Newmark branches removed by hand: 24.3 s against 26.2 s); numba's literal
-dispatch on the integrator (``numba.literally``) to get it compiled 77 s instead: not done.
+tuple (no change), numba's optimisation level 1 or 2 instead of 3 (within 1 s), numba's
+literal dispatch on the integrator (``numba.literally``: 77 s, it compiles twice), an
+integrator marker whose type an overload turns into a constant (LLVM drops the branch only
+after numba has lowered it: no gain), the messenger's kernels of ``direct-imex`` inlined into
+two (no change), loop vectorisation off (``NUMBA_LOOP_VECTORIZE=0``: 3.5-5 s less compile but
+the main job 20-40 % slower).
 
 Hence:
 
@@ -175,15 +194,17 @@ def _cached(**options):
 
 
 #: a kernel called only from other kernels: cached, no Python wrappers
-kernel = _cached(no_cpython_wrapper=True, no_cfunc_wrapper=True)
+kernel = _cached(no_cpython_wrapper=True, no_cfunc_wrapper=True, error_model="numpy")
 
 #: a piece inlined into its caller at numba's IR (no module, no cache of its own)
-inlined = numba.njit(inline="always")
+inlined = numba.njit(inline="always", error_model="numpy")
 
 #: a kernel Python calls: cached, with its CPython wrapper (not the C one, for C callers)
-entry = _cached(no_cfunc_wrapper=True)
+entry = _cached(no_cfunc_wrapper=True, error_model="numpy")
 
 
 def reduction_kernel(fastmath: set):
     """:data:`kernel` with fastmath flags (the vectorised reductions of :mod:`.band`)."""
-    return _cached(fastmath=fastmath, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+    return _cached(
+        fastmath=fastmath, no_cpython_wrapper=True, no_cfunc_wrapper=True, error_model="numpy"
+    )

@@ -119,7 +119,7 @@ _TRIAL, _TO_LOSS, _TO_REGAIN, _LAST, _LOSS, _REGAIN = range(6)
 
 @entry
 def run_chunk(
-    st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i
+    st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, newmark
 ):
     """Steps k0..k1-1 (1-based, as Solver.run) with the run's checks; step k recorded at k
     (rec_j, rec_i: the impulse total and the force integral [N s] so far, as
@@ -186,9 +186,9 @@ def run_chunk(
                 # monolithic state: nothing; compiled.state)
                 drive, mess = messenger_predict(st, hp, M, par, ipar)
                 if contact:
-                    new = _step_contact(st, hp, e, drive, M, W, par, ipar)
+                    new = _step_contact(st, hp, e, drive, M, W, par, ipar, newmark)
                 else:
-                    new = _step_free(st, hp, drive, M, W, par, ipar)
+                    new = _step_free(st, hp, drive, M, W, par, ipar, newmark)
                 new = new + messenger_correct(new[3], new[4], new[9], mess, drive[0], M, par)
                 if kind == _LAST:
                     _piece(fst, st[0], st[1], new[0], new[1])

@@ -251,6 +251,7 @@ class FastNewmarkSolver(NewmarkSolver):
                     rec_u,
                     rec_j,
                     rec_i,
+                    None if self.hht else np.int64(1),
                 )
                 self._collect(W)
                 self._raise(W)
