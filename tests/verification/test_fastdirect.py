@@ -253,6 +253,58 @@ def test_banded_cholesky_is_lapacks(n, u):
     assert np.max(np.abs(band._band_mv(ab, b) - A @ b)) <= 1e3 * EPS * np.max(np.abs(A @ b))
 
 
+def _solve_by_columns(fac, b):
+    """banded_solve's general sweeps in Python: forward by the factor's columns (oldest row
+    first), backward by columns (x[j - u..j - 1] -= U[., j] x_j after each x_j)."""
+    u, n = fac.shape[1] - 2, fac.shape[0]
+    x = np.empty(n)
+    for j in range(n):
+        acc = b[j]
+        for k in range(max(0, j - u), j):
+            acc -= fac[j, u + k - j] * x[k]
+        x[j] = acc * fac[j, u + 1]
+    for j in range(n - 1, -1, -1):
+        xj = x[j] * fac[j, u + 1]
+        x[j] = xj
+        for k in range(max(0, j - u), j):
+            x[k] -= fac[j, u + k - j] * xj
+    return x
+
+
+def _cholesky_general(ab):
+    """banded_cholesky's general loop in Python (LAPACK's pbtrf order, unblocked)."""
+    u, n = ab.shape[0] - 1, ab.shape[1]
+    fac = np.zeros((n, u + 2))
+    for j in range(n):
+        k0 = max(0, j - u)
+        for i in range(k0, j + 1):
+            acc = ab[u + i - j, j]
+            for k in range(max(k0, i - u), i):
+                acc -= fac[i, u + k - i] * fac[j, u + k - j]
+            if i < j:
+                fac[j, u + i - j] = acc * fac[i, u + 1]
+            else:
+                fac[j, u] = np.sqrt(acc)
+                fac[j, u + 1] = 1.0 / fac[j, u]
+    return fac
+
+
+# u = 5 and 3 (the whole line's band and the contact wire's alone) take straight-line code
+# with constant offsets, the solve's backward sweep by rows; n <= 2u (the solve) or n <= u
+# (the factorisation) the general loops
+@pytest.mark.parametrize(
+    ("n", "u"), [(11, 5), (200, 5), (7, 3), (57, 3), (10, 5), (6, 3), (5, 5), (4, 3)]
+)
+def test_fixed_bands_are_the_general_loops(n, u):
+    """The same terms subtracted in the same order: the same bits (exact equality), in
+    float64 arithmetic without fused multiply-adds in both."""
+    ab = _random_band(n, u, seed=3 * n + u)
+    fac = band.banded_cholesky(ab)
+    assert np.array_equal(fac, _cholesky_general(ab))
+    b = np.random.default_rng(n).standard_normal(n)
+    assert np.array_equal(band.banded_solve(fac, b), _solve_by_columns(fac, b))
+
+
 def _dense_of_band(ab):
     """The symmetric matrix of an upper band form (u + 1, n)."""
     u, n = ab.shape[0] - 1, ab.shape[1]

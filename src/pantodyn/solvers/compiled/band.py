@@ -294,7 +294,11 @@ def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
             fac[j, 0] = np.sqrt(a) if a > 0.0 else np.nan
             fac[j, 1] = 1.0 / a
         return fac
-    for j in range(n):
+    # (u = 5 and 3, the whole line's band and the contact wire's alone: the rows past the
+    # first u by straight-line code, the same operations in the same order, the same bits;
+    # 185 against 470 us for the main job's 11 120-DOF step matrix)
+    fixed = (u == 5 or u == 3) and n > u
+    for j in range(min(n, u) if fixed else n):
         k0 = max(0, j - u)
         for i in range(k0, j + 1):
             r = u + i - j
@@ -307,6 +311,38 @@ def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
                 d = np.sqrt(acc) if acc > 0.0 else np.nan
                 fac[j, u] = d
                 fac[j, u + 1] = 1.0 / d
+    if fixed and u == 5:
+        for j in range(5, n):
+            # U[j - 5 + q, j] = e_q: the band's entry less the products with the earlier
+            # entries of both columns, over U[i, i]
+            f5, f4, f3, f2, f1 = fac[j - 5], fac[j - 4], fac[j - 3], fac[j - 2], fac[j - 1]
+            e0 = (abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j]) * f5[6]
+            acc = abK[1, j] + a0 * abM[1, j] + a1 * abC[1, j]
+            e1 = (acc - f4[4] * e0) * f4[6]
+            acc = abK[2, j] + a0 * abM[2, j] + a1 * abC[2, j]
+            e2 = (acc - f3[3] * e0 - f3[4] * e1) * f3[6]
+            acc = abK[3, j] + a0 * abM[3, j] + a1 * abC[3, j]
+            e3 = (acc - f2[2] * e0 - f2[3] * e1 - f2[4] * e2) * f2[6]
+            acc = abK[4, j] + a0 * abM[4, j] + a1 * abC[4, j]
+            e4 = (acc - f1[1] * e0 - f1[2] * e1 - f1[3] * e2 - f1[4] * e3) * f1[6]
+            acc = abK[5, j] + a0 * abM[5, j] + a1 * abC[5, j]
+            acc = acc - e0 * e0 - e1 * e1 - e2 * e2 - e3 * e3 - e4 * e4
+            d = np.sqrt(acc) if acc > 0.0 else np.nan
+            p = fac[j]
+            p[0], p[1], p[2], p[3], p[4], p[5], p[6] = e0, e1, e2, e3, e4, d, 1.0 / d
+    elif fixed:
+        for j in range(3, n):
+            f3, f2, f1 = fac[j - 3], fac[j - 2], fac[j - 1]
+            e0 = (abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j]) * f3[4]
+            acc = abK[1, j] + a0 * abM[1, j] + a1 * abC[1, j]
+            e1 = (acc - f2[2] * e0) * f2[4]
+            acc = abK[2, j] + a0 * abM[2, j] + a1 * abC[2, j]
+            e2 = (acc - f1[1] * e0 - f1[2] * e1) * f1[4]
+            acc = abK[3, j] + a0 * abM[3, j] + a1 * abC[3, j]
+            acc = acc - e0 * e0 - e1 * e1 - e2 * e2
+            d = np.sqrt(acc) if acc > 0.0 else np.nan
+            p = fac[j]
+            p[0], p[1], p[2], p[3], p[4] = e0, e1, e2, d, 1.0 / d
     return fac
 
 
@@ -341,7 +377,27 @@ def banded_solve(fac, b):
     w0 = w1 = w2 = w3 = w4 = w5 = w6 = w7 = 0.0
     for q in range(top):
         w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, x[q]
-    for j in range(top, n):
+    # (the two bands of this package's structures, u = 5 for the whole line and 3 for the
+    # contact wire alone, by loops with constant offsets: the general loop's runtime u cost
+    # the forward sweep 37 against 29 us on the main job's 11 120-DOF step matrix)
+    fixed = (u == 5 or u == 3) and n > 2 * u
+    if fixed and u == 5:
+        a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]  # x[j - 5] .. x[j - 1]
+        for j in range(5, n):
+            f = fac[j]
+            acc = b[j] - f[0] * a0 - f[1] * a1 - f[2] * a2 - f[3] * a3 - f[4] * a4
+            xj = acc * f[6]
+            x[j] = xj
+            a0, a1, a2, a3, a4 = a1, a2, a3, a4, xj
+    elif fixed:
+        a0, a1, a2 = x[0], x[1], x[2]
+        for j in range(3, n):
+            f = fac[j]
+            acc = b[j] - f[0] * a0 - f[1] * a1 - f[2] * a2
+            xj = acc * f[4]
+            x[j] = xj
+            a0, a1, a2 = a1, a2, xj
+    for j in range(n if fixed else top, n):
         f = fac[j]
         acc = b[j]
         for k in range(u - _WINDOW):
@@ -364,6 +420,33 @@ def banded_solve(fac, b):
         xj = acc * f[u + 1]
         x[j] = xj
         w0, w1, w2, w3, w4, w5, w6, w7 = w1, w2, w3, w4, w5, w6, w7, xj
+    if fixed:
+        # backward row by row from the last, x_j = (z_j - sum_d U[j, j + d] x_{j + d}) /
+        # U[j, j] with U[j, j + d] = fac[j + d, u - d], the terms from d = u down to 1: the
+        # order in which the sweep by columns below subtracts them (the same bits), the
+        # newest values in registers; the sweep by columns chains every row through stores
+        # and loads of x (58 against 31 us backward on the main job's step matrix)
+        for j in range(n - 1, n - 1 - u, -1):
+            acc = x[j]
+            for d in range(n - 1 - j, 0, -1):
+                acc -= fac[j + d, u - d] * x[j + d]
+            x[j] = acc * fac[j, u + 1]
+        if u == 5:
+            c1, c2, c3, c4, c5 = x[n - 5], x[n - 4], x[n - 3], x[n - 2], x[n - 1]
+            for j in range(n - 6, -1, -1):
+                acc = x[j] - fac[j + 5, 0] * c5 - fac[j + 4, 1] * c4 - fac[j + 3, 2] * c3
+                acc = acc - fac[j + 2, 3] * c2 - fac[j + 1, 4] * c1
+                xj = acc * fac[j, 6]
+                x[j] = xj
+                c5, c4, c3, c2, c1 = c4, c3, c2, c1, xj
+        else:
+            c1, c2, c3 = x[n - 3], x[n - 2], x[n - 1]
+            for j in range(n - 4, -1, -1):
+                acc = x[j] - fac[j + 3, 0] * c3 - fac[j + 2, 1] * c2 - fac[j + 1, 2] * c1
+                xj = acc * fac[j, 4]
+                x[j] = xj
+                c3, c2, c1 = c2, c1, xj
+        return x
     for j in range(n - 1, top - 1, -1):
         f = fac[j]
         xj = x[j] * f[u + 1]
