@@ -145,6 +145,38 @@ def test_hht_after_a_short_piece_agrees_to_the_case_sensitivity():
     assert a["max_constraint_drift_m"] == pytest.approx(b["max_constraint_drift_m"], rel=1e-7)
 
 
+def test_rayleigh_damping_splits_c_exactly():
+    """Structure.rayleigh: C = alpha M + beta K entry by entry (the FE structure with Rayleigh
+    damping) to the rounding of the sum itself, so that HHT-alpha's load may take C x as
+    alpha M x + beta K x; modal structures carry none (their products are diagonal)."""
+    from pantodyn.solvers.structure import fe_structure
+
+    cfg = pantodyn.load_config("en50318-2002", BASE)
+    st = fe_structure(pantodyn.build_catenary(cfg), cfg.damping)
+    alpha, beta = st.rayleigh
+    assert (alpha, beta) == (cfg.damping.alpha, cfg.damping.beta)
+    R = st.C - (alpha * st.M + beta * st.K)
+    assert abs(R).max() <= 4 * EPS * abs(st.C).max()
+
+
+def test_hht_load_from_m_and_k_is_cs_own_product(monkeypatch):
+    """HHT-alpha's structure load kap M hM + C vC + w K s: with C = alpha M + beta K the compiled
+    steps take it as M (kap hM + alpha vC) + K (beta vC + w s) (two band products instead of
+    three: integrator._hht_rayleigh); the same run with C's own product (the path of other
+    damping, forced here by hiding the coefficients) agrees to round-off, in every record, and
+    every counter is equal. alpha -0.3, as the pairwise case: every branch of the loop runs."""
+    from pantodyn.solvers.compiled.solver import FastNewmarkSolver
+
+    cfg = pantodyn.load_config("en50318-2002", BASE + hht(-0.3))
+    split = simulate(cfg)
+    monkeypatch.setattr(FastNewmarkSolver, "_rayleigh_c", property(lambda self: None))
+    own = simulate(cfg)
+    assert split.solver_settings["time_loop"] == own.solver_settings["time_loop"] == "compiled"
+    assert_exercises_events_and_slack_droppers(own)
+    assert split.counters == own.counters
+    assert_records_agree("hht-alpha -0.3, C from M and K", split, own)
+
+
 def test_a_runaway_reports_the_same_error():
     out = []
     for compiled in (True, False):

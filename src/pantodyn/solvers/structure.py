@@ -58,6 +58,8 @@ class Structure:
     B : (n_droppers, n_s) — dropper elongation operator
     support_rows : (n_supports, n_s) — contact-wire displacement at the masts
     basis : (n_free, n_s) or None — FE free-DOF displacement = basis @ s (modal only)
+    rayleigh : (alpha [1/s], beta [s]) where C is alpha M + beta K (FE, Rayleigh damping),
+        else None: a solver may then form C x as alpha M x + beta K x
     """
 
     kind: str
@@ -68,6 +70,7 @@ class Structure:
     B: object
     support_rows: object
     basis: np.ndarray | None = None
+    rayleigh: tuple[float, float] | None = None
     _free_index: np.ndarray = field(default=None, repr=False)
     _reader_cache: dict = field(default_factory=dict, repr=False)
 
@@ -259,6 +262,7 @@ def fe_structure(cat: Catenary, damping: Damping) -> Structure:
         K=cat.K[f][:, f].tocsr(),
         B=cat.B_droppers[:, f].tocsr(),
         support_rows=_free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes)),
+        rayleigh=(damping.alpha, damping.beta) if damping.kind == "rayleigh" else None,
         _free_index=_free_index(cat),
     )
 

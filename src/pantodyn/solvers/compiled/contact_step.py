@@ -33,7 +33,7 @@ from .droppers import (
     _slack_system,
     _wt_times,
 )
-from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
+from .integrator import _coefficients, _hht_forces, _hht_rayleigh, _regular_or, _step_length
 from .jit import inlined, kernel
 from .layout import (
     _ABC,
@@ -134,7 +134,7 @@ def _acc_contact(st, element, M, W, par):
 
 
 @inlined
-def _step_contact(st, h, element, drive, M, W, par, ipar, newmark):
+def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
     slack-dropper active set (Woodbury), the projection.
 
@@ -210,10 +210,15 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
             vC[i] = hC_s[i] + wgt * sd[i]
-        r_s, r_p = _hht_forces(st, n0, rows, sparse, e0_0, M, par)
-        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
-        for i in range(m):
-            rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
+        if c_product is None:  # C = alpha M + beta K (loop.py; integrator._hht_rayleigh)
+            rhs_s = _hht_rayleigh(hM_s, vC, s, M, par)
+            r_p = _hht_forces(rhs_s, wgt, st, n0, rows, sparse, e0_0, M, par)
+        else:
+            r_s = _band_mv(M[_ABK], s)
+            r_p = _hht_forces(r_s, 1.0, st, n0, rows, sparse, e0_0, M, par)
+            MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
+            for i in range(m):
+                rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]

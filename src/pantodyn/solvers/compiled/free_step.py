@@ -23,7 +23,7 @@ from .droppers import (
     _slack_system,
     _wt_times,
 )
-from .integrator import _coefficients, _hht_forces, _regular_or, _step_length
+from .integrator import _coefficients, _hht_forces, _hht_rayleigh, _regular_or, _step_length
 from .jit import inlined, kernel
 from .layout import (
     _ABC,
@@ -82,7 +82,7 @@ def _acc_free(st, M, par):
 
 
 @inlined
-def _step_free(st, h, drive, M, W, par, ipar, newmark):
+def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
@@ -113,13 +113,19 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark):
     if hht:
         # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
-        r_s, r_p = _hht_forces(st, sd, W[12], M[_WIRE_ROWS].shape[0] == 0, e0_0, M, par)
         vC = np.empty(m)
         for i in range(m):
             vC[i] = hC_s[i] + wgt * sd[i]
-        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
-        for i in range(m):
-            base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
+        sparse = M[_WIRE_ROWS].shape[0] == 0
+        if c_product is None:  # C = alpha M + beta K (loop.py; integrator._hht_rayleigh)
+            base = _hht_rayleigh(hM_s, vC, s, M, par)
+            r_p = _hht_forces(base, wgt, st, sd, W[12], sparse, e0_0, M, par)
+        else:
+            r_s = _band_mv(M[_ABK], s)
+            r_p = _hht_forces(r_s, 1.0, st, sd, W[12], sparse, e0_0, M, par)
+            MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
+            for i in range(m):
+                base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
         rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
     else:
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)

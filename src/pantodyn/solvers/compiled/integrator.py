@@ -19,12 +19,16 @@ from .layout import (
     _BV,
     _FAC_REG,
     _INVP_REG,
+    _KAP,
     _KSLACK,
     _PC,
     _PF,
     _PK,
     _PM,
+    _RA,
+    _RB,
     _SHARE,
+    _WGT,
 )
 
 
@@ -67,27 +71,48 @@ def _regular_or(h, dt, M, a0, a1):
 
 
 @kernel
-def _hht_forces(st, n0, rows, sparse, e0, M, par):
-    """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces): r_s =
-    K s + sum_slack k_i (B_i s + e_i) B_i^T - n0 F (less the structure's C s', which the
-    caller folds into its C product; e_i the droppers' static elongation ``e0``: the model's,
-    or with ``direct-imex`` moved by the messenger), r_p = C_p y' + K_p y - f_p + (1 - c) F
-    e_0; n0 the contact wire's reader at the state (read only when F != 0, and only where
-    readers are nonzero: ``rows``, ``sparse`` as :func:`~.wire._reader_dot`)."""
+def _hht_rayleigh(hM_s, vC, s, M, par):
+    """HHT's structure load kap M hM + C vC + w K s with C = alpha M + beta K, as M (kap hM +
+    alpha vC) + K (beta vC + w s): two band products instead of three (the band arrays are
+    read from memory, which makes a product's cost: ~29 us each on the main job's line);
+    the same sum in another order (round-off). kap, w: HHT-alpha's weights, alpha, beta:
+    par[_RA], par[_RB] (Structure.rayleigh)."""
+    kap, wgt, ra, rb = par[_KAP], par[_WGT], par[_RA], par[_RB]
+    m = s.shape[0]
+    X, Y = np.empty(m), np.empty(m)
+    for i in range(m):
+        X[i] = kap * hM_s[i] + ra * vC[i]
+        Y[i] = rb * vC[i] + wgt * s[i]
+    MX, KY = _band_mv(M[_ABM], X), _band_mv(M[_ABK], Y)
+    for i in range(m):
+        MX[i] += KY[i]
+    return MX
+
+
+@kernel
+def _hht_forces(r_s, scale, st, n0, rows, sparse, e0, M, par):
+    """HHT's previous-step forces at the state ``st`` (NewmarkSolver._hht_forces) but for the
+    structure's K s and C s': adds scale (sum_slack k_i (B_i s + e_i) B_i^T - n0 F) to
+    ``r_s`` in place (the caller takes K s into r_s first, or, where C = alpha M + beta K,
+    into its own M and K products, and folds C s' into its C product; e_i the droppers'
+    static elongation ``e0``: the model's, or with ``direct-imex`` moved by the messenger) and
+    returns r_p = C_p y' + K_p y - f_p + (1 - c) F e_0; n0 the contact wire's reader at the
+    state (read only when F != 0, and only where readers are nonzero: ``rows``, ``sparse`` as
+    :func:`~.wire._reader_dot`). With scale 1 the operations of r_s = K s + ... itself."""
     force, s, y, yd, slack = st[1], st[3], st[6], st[7], st[9]
     B, kslack = M[_B], M[_KSLACK]
     m = s.shape[0]
-    r_s = _band_mv(M[_ABK], s)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     for i in range(slack.shape[0]):
         if slack[i]:
-            c = kslack[i] * (_row_dot(i, s, 1.0, B, Bp, Bj, Bv) + e0[i])
+            c = scale * (kslack[i] * (_row_dot(i, s, 1.0, B, Bp, Bj, Bv) + e0[i]))
             _row_sub(r_s, -c, i, B, Bp, Bj, Bv)  # r_s += c B_i
     if force != 0.0:
+        f = scale * force
         for q in range(4 if sparse else m):
             j = rows[q] if sparse else q
             if j >= 0:
-                r_s[j] -= force * n0[j]
+                r_s[j] -= f * n0[j]
     r_p = _small_mv(M[_PC], yd) + _small_mv(M[_PK], y) - M[_PF]
     r_p[0] += par[_SHARE] * force
-    return r_s, r_p
+    return r_p

@@ -34,7 +34,9 @@ What costs compile time in numba (0.68, measured on this loop):
   int for Newmark), and the steps test ``newmark is None``. numba's dead-branch pruning
   removes a branch on ``x is None`` where x is an argument of type None, also through the
   steps inlined into the loop (their arguments are the loop's). A Newmark run compiles both
-  branches (and takes its own), as before.
+  branches (and takes its own), as before. Likewise ``c_product``: None where the structure's
+  C is alpha M + beta K, so that only HHT-alpha's two-product load is compiled
+  (:func:`~.integrator._hht_rayleigh`).
 
 Together the last two took the first run's extra time from 32.7 to 26.5 s (direct-newmark)
 and from 37.6 to 33.7 s (direct-imex) in this venv at load 0.5-0.9

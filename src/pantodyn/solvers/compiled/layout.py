@@ -68,9 +68,10 @@ _UNIT_SLOTS = 8
 _UNITS_STEP, _UNITS_MASS = 0, 1
 
 
-# params (float64): v, dt, x_start, t_end, beta, gamma, head share, and HHT-alpha's weights
-# 1/(1+alpha) (the inertia's) and alpha/(1+alpha) (r_n's): 1 and 0 for Newmark
-_V, _DT, _X0, _TEND, _BETA, _GAMMA, _SHARE, _KAP, _WGT = range(9)
+# params (float64): v, dt, x_start, t_end, beta, gamma, head share, HHT-alpha's weights
+# 1/(1+alpha) (the inertia's) and alpha/(1+alpha) (r_n's): 1 and 0 for Newmark; Rayleigh's
+# alpha [1/s] and beta [s] where C = alpha M + beta K (Structure.rayleigh; else 0, 0)
+_V, _DT, _X0, _TEND, _BETA, _GAMMA, _SHARE, _KAP, _WGT, _RA, _RB = range(11)
 
 
 # int params: max dropper iterations, max events per step, HHT-alpha (1) or Newmark (0)

@@ -119,11 +119,32 @@ _TRIAL, _TO_LOSS, _TO_REGAIN, _LAST, _LOSS, _REGAIN = range(6)
 
 @entry
 def run_chunk(
-    st, k0, k1, n_steps, M, W, par, ipar, rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i, newmark
+    st,
+    k0,
+    k1,
+    n_steps,
+    M,
+    W,
+    par,
+    ipar,
+    rec_t,
+    rec_f,
+    rec_y,
+    rec_c,
+    rec_u,
+    rec_j,
+    rec_i,
+    newmark,
+    c_product,
 ):
     """Steps k0..k1-1 (1-based, as Solver.run) with the run's checks; step k recorded at k
     (rec_j, rec_i: the impulse total and the force integral [N s] so far, as
     ``Solver.impulse_total`` and ``Solver.force_integral``).
+
+    ``newmark`` and ``c_product`` are markers that prune branches before numba types them
+    (compiled/jit.py): ``newmark`` None for HHT-alpha (an int for Newmark), ``c_product`` None
+    where the structure's C is alpha M + beta K (HHT-alpha's load from two band products,
+    integrator._hht_rayleigh; an int: C's own product).
 
     Returns the state and the number of the last step taken (k0 - 1: none); a run that has
     reached its end returns ``n_steps + 1``; an error leaves its code in W[5].
@@ -186,9 +207,9 @@ def run_chunk(
                 # monolithic state: nothing; compiled.state)
                 drive, mess = messenger_predict(st, hp, M, par, ipar)
                 if contact:
-                    new = _step_contact(st, hp, e, drive, M, W, par, ipar, newmark)
+                    new = _step_contact(st, hp, e, drive, M, W, par, ipar, newmark, c_product)
                 else:
-                    new = _step_free(st, hp, drive, M, W, par, ipar, newmark)
+                    new = _step_free(st, hp, drive, M, W, par, ipar, newmark, c_product)
                 new = new + messenger_correct(new[3], new[4], new[9], mess, drive[0], M, par)
                 if kind == _LAST:
                     _piece(fst, st[0], st[1], new[0], new[1])

@@ -252,6 +252,7 @@ class FastNewmarkSolver(NewmarkSolver):
                     rec_j,
                     rec_i,
                     None if self.hht else np.int64(1),
+                    None if self._rayleigh_c is not None else np.int64(1),
                 )
                 self._collect(W)
                 self._raise(W)
@@ -281,8 +282,17 @@ class FastNewmarkSolver(NewmarkSolver):
                 self.law.head_share,
                 self._kappa,
                 self._w,
+                *(self._rayleigh_c or (0.0, 0.0)),
             ]
         )
+
+    @property
+    def _rayleigh_c(self) -> tuple[float, float] | None:
+        """(alpha, beta) where the structure's C is alpha M + beta K (the FE structure with
+        Rayleigh damping): the HHT-alpha steps then form C x from the M and K products they
+        take anyway, two band products instead of three; None: C's own product."""
+        st = self.structure
+        return st.rayleigh if st.kind == "fe" else None
 
     @staticmethod
     def _state_tuple(state: State) -> tuple:

@@ -1,5 +1,6 @@
 """The ``direct-imex`` model tuple's entries after the 26 of :mod:`..compiled.layout`, and its
-parameters after the 9 there."""
+parameters after the 11 there (whose Rayleigh alpha and beta, ``_RA`` and ``_RB``, the
+messenger's damping reads)."""
 
 # the droppers' coupling and the messenger's own operators
 (
@@ -9,7 +10,5 @@ parameters after the 9 there."""
     _ML,                     # the inverse lumped mass of the messenger's free DOFs [1/kg]
     _BM_P, _BM_J, _BM_V,     # B_m (n_d, m_m) CSR: the droppers' messenger ends
 ) = range(26, 37)  # fmt: skip
-#: Rayleigh alpha [1/s], beta [s]
-_RA, _RB = 9, 10
 #: the messenger's longest explicit sub-step [s]: a longer piece of a step is sub-cycled
 _HSUB = 11

@@ -30,7 +30,7 @@ from ..compiled.band import _band_mv, _csr_mv
 from ..compiled.droppers import _row_dot
 from ..compiled.integrator import _step_length
 from ..compiled.jit import kernel
-from ..compiled.layout import _B, _BJ, _BP, _BV, _DT, _E0, _HHT, _KSLACK, _WGT
+from ..compiled.layout import _B, _BJ, _BP, _BV, _DT, _E0, _HHT, _KSLACK, _RA, _RB, _WGT
 from .layout import (
     _ABKMM,
     _BM_J,
@@ -44,8 +44,6 @@ from .layout import (
     _KMC_P,
     _KMC_V,
     _ML,
-    _RA,
-    _RB,
 )
 
 

@@ -140,8 +140,14 @@ class ImexSolver(FastNewmarkSolver):
     def _m_implicit(self) -> int:
         return len(self._ic)
 
+    @property
+    def _rayleigh_c(self) -> tuple[float, float]:
+        """The messenger's Rayleigh coefficients, read from the matrices (:func:`rayleigh_of`),
+        for the contact wire's C_cc = alpha M_cc + beta K_cc too."""
+        return self._rayleigh
+
     def _params(self) -> np.ndarray:
-        return np.concatenate([super()._params(), [*self._rayleigh, self.h_sub]])
+        return np.concatenate([super()._params(), [self.h_sub]])
 
     def _messenger_acceleration(self, state: State) -> np.ndarray:
         """The messenger's acceleration at a state (the explicit step's equation, numpy)."""
