@@ -201,7 +201,6 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             na[i] = n[i] - wgt * n0[i]
         vn1[i] = m2v * n1[i]
         c_s[i] = a0 * -na[i] + a1 * vn1[i] + mvv * n2[i]
-    rhs_s = np.empty(m)
     if hht:
         # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
         # into the C product
@@ -217,6 +216,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             r_s = _band_mv(M[_ABK], s)
             r_p = _hht_forces(r_s, 1.0, st, n0, rows, sparse, e0_0, M, par)
             MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
+            rhs_s = np.empty(m)
             for i in range(m):
                 rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
@@ -224,6 +224,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
+        rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
     _scatter_sub(rhs_s, load_rows, load_values)

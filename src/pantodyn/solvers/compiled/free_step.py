@@ -109,7 +109,6 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
         hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
         hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
-    base = np.empty(m)
     if hht:
         # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
@@ -124,11 +123,13 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
             r_s = _band_mv(M[_ABK], s)
             r_p = _hht_forces(r_s, 1.0, st, sd, W[12], sparse, e0_0, M, par)
             MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
+            base = np.empty(m)
             for i in range(m):
                 base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
         rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
     else:
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
+        base = np.empty(m)
         for i in range(m):
             base[i] = MhM[i] + ChC[i]
         rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)

@@ -226,6 +226,12 @@ class FastNewmarkSolver(NewmarkSolver):
         rec_t[0], rec_f[0], rec_y[0], rec_c[0] = state.t, state.force, state.y, state.in_contact
         rec_u[0] = self.structure.support_rows @ state.s
         st = self._state_tuple(state)
+        # the records, then the markers that prune branches before typing (loop.run_chunk)
+        rest = (rec_t, rec_f, rec_y, rec_c, rec_u, rec_j, rec_i)
+        rest += (
+            None if self.hht else np.int64(1),
+            None if self._rayleigh_c is not None else np.int64(1),
+        )
         last = 0
         k = 1
         # one BLAS thread: the loop's BLAS calls are small (dense dropper rows, the Woodbury
@@ -235,25 +241,7 @@ class FastNewmarkSolver(NewmarkSolver):
         with threadpool_limits(limits=1, user_api="blas"), flushed_subnormals():
             while k <= n_steps:
                 k1 = min(k + self.chunk, n_steps + 1)
-                st, last = run_chunk(
-                    st,
-                    k,
-                    k1,
-                    n_steps,
-                    M,
-                    W,
-                    par,
-                    ipar,
-                    rec_t,
-                    rec_f,
-                    rec_y,
-                    rec_c,
-                    rec_u,
-                    rec_j,
-                    rec_i,
-                    None if self.hht else np.int64(1),
-                    None if self._rayleigh_c is not None else np.int64(1),
-                )
+                st, last = run_chunk(st, k, k1, n_steps, M, W, par, ipar, *rest)
                 self._collect(W)
                 self._raise(W)
                 if last > n_steps:  # the run ended early (h <= 1e-12)
