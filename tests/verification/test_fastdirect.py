@@ -337,6 +337,25 @@ def test_fixed_bands_are_the_general_loops(n, u):
     assert np.array_equal(band.banded_solve(fac, b), _solve_by_columns(fac, b))
 
 
+@numba.njit
+def _band_mv2_called(aa, x, ab, y):
+    """:func:`band._band_mv2` (a kernel without a Python wrapper) called from numba."""
+    return band._band_mv2(aa, x, ab, y)
+
+
+# n below, at and above the product's block of 512 entries, and not a multiple of it
+@pytest.mark.parametrize(("n", "u"), [(7, 3), (300, 5), (512, 5), (1300, 5), (1100, 3), (40, 0)])
+def test_two_band_products_summed_are_the_products_summed(n, u):
+    """A x + B y block by block (integrator._hht_rayleigh's load) is the two products summed
+    entry by entry: each entry (A x)_i + (B y)_i with each product's terms in _band_mv's order,
+    so the same bits (exact equality; no fused multiply-adds in either)."""
+    rng = np.random.default_rng(n + u)
+    aa, ab = _random_band(n, u, seed=n), _random_band(n, u, seed=n + 1)
+    x, y = rng.standard_normal(n), rng.standard_normal(n)
+    expected = band._band_mv(aa, x) + band._band_mv(ab, y)
+    assert np.array_equal(_band_mv2_called(aa, x, ab, y), expected)
+
+
 def _dense_of_band(ab):
     """The symmetric matrix of an upper band form (u + 1, n)."""
     u, n = ab.shape[0] - 1, ab.shape[1]

@@ -214,6 +214,30 @@ def _scatter_sub(y, rows, values):
         y[rows[q]] -= values[q]
 
 
+@inlined
+def _band_block(ab, x, yb, b0, b1):
+    """Entries b0..b1-1 of A @ x into ``yb`` (b1 - b0,): :func:`_band_mv`'s block."""
+    u = ab.shape[0] - 1
+    n = ab.shape[1]
+    d0 = ab[u]
+    for j in range(b0, b1):
+        yb[j - b0] = d0[j] * x[j]
+    for d in range(1, u + 1):
+        # the d-th super- and subdiagonal, a[j] = ab[u - d, j] = A[j - d, j]: y[i] +=
+        # A[i, i - d] x[i - d] = a[i] x[i - d], then y[i] += A[i, i + d] x[i + d] =
+        # a[i + d] x[i + d]; on views, the loops vectorise (no index arithmetic inside)
+        a = ab[u - d]
+        lo = max(b0, d)
+        a_hi, x_hi, y_hi = a[lo:b1], x[lo - d : b1 - d], yb[lo - b0 : b1 - b0]
+        for j in range(b1 - lo):
+            y_hi[j] += a_hi[j] * x_hi[j]
+        hi = min(b1, n - d)
+        if hi > b0:
+            a_lo, x_lo, y_lo = a[b0 + d : hi + d], x[b0 + d : hi + d], yb[: hi - b0]
+            for j in range(hi - b0):
+                y_lo[j] += a_lo[j] * x_lo[j]
+
+
 @entry
 def _band_mv(ab, x):
     """A @ x for a symmetric A in upper band form ``ab`` (u + 1, n) (:func:`banded_cholesky`),
@@ -224,29 +248,31 @@ def _band_mv(ab, x):
     entry of y sums the same terms in the same order either way: the diagonal, then for each
     d the d-th super- and subdiagonal's terms. For u = 0 (a diagonal modal matrix) it is the
     elementwise product, to the last bit."""
-    u = ab.shape[0] - 1
     n = ab.shape[1]
-    d0 = ab[u]
     y = np.empty(n)
     for b0 in range(0, n, _BLOCK):
         b1 = min(b0 + _BLOCK, n)
-        for j in range(b0, b1):
-            y[j] = d0[j] * x[j]
-        for d in range(1, u + 1):
-            # the d-th super- and subdiagonal, a[j] = ab[u - d, j] = A[j - d, j]: y[i] +=
-            # A[i, i - d] x[i - d] = a[i] x[i - d], then y[i] += A[i, i + d] x[i + d] =
-            # a[i + d] x[i + d]; on views, the loops vectorise (no index arithmetic inside)
-            a = ab[u - d]
-            lo = max(b0, d)
-            a_hi, x_hi, y_hi = a[lo:b1], x[lo - d : b1 - d], y[lo:b1]
-            for j in range(b1 - lo):
-                y_hi[j] += a_hi[j] * x_hi[j]
-            hi = min(b1, n - d)
-            if hi > b0:
-                a_lo, x_lo, y_lo = a[b0 + d : hi + d], x[b0 + d : hi + d], y[b0:hi]
-                for j in range(hi - b0):
-                    y_lo[j] += a_lo[j] * x_lo[j]
+        _band_block(ab, x, y[b0:b1], b0, b1)
     return y
+
+
+@kernel
+def _band_mv2(aa, x, ab, y):
+    """A @ x + B @ y for two symmetric band matrices of one size (:func:`_band_mv`'s form),
+    block by block: each block's B y is added to its A x while both are in L1, so that
+    neither product is stored whole and read back. Each entry is (A x)_i + (B y)_i, each
+    product's terms in :func:`_band_mv`'s order: the bits of the two products summed."""
+    n = aa.shape[1]
+    out = np.empty(n)
+    tmp = np.empty(_BLOCK)
+    for b0 in range(0, n, _BLOCK):
+        b1 = min(b0 + _BLOCK, n)
+        ob = out[b0:b1]
+        _band_block(aa, x, ob, b0, b1)
+        _band_block(ab, y, tmp, b0, b1)
+        for j in range(b1 - b0):
+            ob[j] += tmp[j]
+    return out
 
 
 @kernel

@@ -187,7 +187,6 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
     a0_m = a0 * kap if hht else a0
     fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
     # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC; the constraint c.Q = d1; x1 along Gc
-    hM_s, hC_s = np.empty(m), np.empty(m)
     c_s, vn1 = np.empty(m), np.empty(m)
     m2v, mvv = -2.0 * v, -v * v
     # (ka_{n+1} - w ka_n).Q'' with HHT: ka's wire part -n weighted; kv, kp at t_{n+1} (the
@@ -204,15 +203,15 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
     if hht:
         # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
         # into the C product
-        vC = np.empty(m)
-        for i in range(m):
-            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
-            vC[i] = hC_s[i] + wgt * sd[i]
         if c_product is None:  # C = alpha M + beta K (loop.py; integrator._hht_rayleigh)
-            rhs_s = _hht_rayleigh(hM_s, vC, s, M, par)
+            hM_s, hC_s, rhs_s = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par)
             r_p = _hht_forces(rhs_s, wgt, st, n0, rows, sparse, e0_0, M, par)
         else:
+            hM_s, hC_s, vC = np.empty(m), np.empty(m), np.empty(m)
+            for i in range(m):
+                hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+                hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+                vC[i] = hC_s[i] + wgt * sd[i]
             r_s = _band_mv(M[_ABK], s)
             r_p = _hht_forces(r_s, 1.0, st, n0, rows, sparse, e0_0, M, par)
             MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
@@ -220,6 +219,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             for i in range(m):
                 rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
+        hM_s, hC_s = np.empty(m), np.empty(m)
         for i in range(m):
             hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
             hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
@@ -255,8 +255,11 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
     Q_s = x1_s
     for _ in range(ipar[_MAXITER]):
         cnt[_ITER] += 1
-        rhs = rhs_s.copy()
-        _slack_preload(rhs, slack, kslack, e0, B, Bp, Bj, Bv)
+        if _any(slack):  # (none slack: no preload, the load itself; no copy)
+            rhs = rhs_s.copy()
+            _slack_preload(rhs, slack, kslack, e0, B, Bp, Bj, Bv)
+        else:
+            rhs = rhs_s
         x0_s = banded_solve(fac, rhs)
         cx0 = _reader_dot(c_s, x0_s, rows, sparse) + c_p0 * x0_p[0]
         Q_s = np.empty(m)

@@ -104,22 +104,20 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
     a0_m = a0 * kap if hht else a0
     fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
     m = s.shape[0]
-    hM_s, hC_s = np.empty(m), np.empty(m)
-    for i in range(m):
-        hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-        hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
     hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
     if hht:
         # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
-        vC = np.empty(m)
-        for i in range(m):
-            vC[i] = hC_s[i] + wgt * sd[i]
         sparse = M[_WIRE_ROWS].shape[0] == 0
         if c_product is None:  # C = alpha M + beta K (loop.py; integrator._hht_rayleigh)
-            base = _hht_rayleigh(hM_s, vC, s, M, par)
+            hM_s, hC_s, base = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par)
             r_p = _hht_forces(base, wgt, st, sd, W[12], sparse, e0_0, M, par)
         else:
+            hM_s, hC_s, vC = np.empty(m), np.empty(m), np.empty(m)
+            for i in range(m):
+                hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+                hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+                vC[i] = hC_s[i] + wgt * sd[i]
             r_s = _band_mv(M[_ABK], s)
             r_p = _hht_forces(r_s, 1.0, st, sd, W[12], sparse, e0_0, M, par)
             MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
@@ -128,6 +126,10 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
                 base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
         rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
     else:
+        hM_s, hC_s = np.empty(m), np.empty(m)
+        for i in range(m):
+            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
+            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         base = np.empty(m)
         for i in range(m):

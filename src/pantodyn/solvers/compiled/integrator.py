@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv, _small_inv, _small_mv, banded_cholesky_of_sum
+from .band import _band_mv2, _small_inv, _small_mv, banded_cholesky_of_sum
 from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (
@@ -71,22 +71,29 @@ def _regular_or(h, dt, M, a0, a1):
 
 
 @kernel
-def _hht_rayleigh(hM_s, vC, s, M, par):
-    """HHT's structure load kap M hM + C vC + w K s with C = alpha M + beta K, as M (kap hM +
-    alpha vC) + K (beta vC + w s): two band products instead of three (the band arrays are
-    read from memory, which makes a product's cost: ~29 us each on the main job's line);
-    the same sum in another order (round-off). kap, w: HHT-alpha's weights, alpha, beta:
-    par[_RA], par[_RB] (Structure.rayleigh)."""
+def _hht_rayleigh(s, sd, sdd, a, M, par):
+    """Newmark's histories and HHT's structure load where C = alpha M + beta K, in one pass:
+    hM = a0 s + a2 s' + a3 s'', hC = a1 s + a4 s' + a5 s'' and the load kap M hM + C vC +
+    w K s (vC = hC + w s', the C s'_n of r_n folded in) as M (kap hM + alpha vC) + K (beta vC
+    + w s): two band products instead of three (the band arrays are read from memory, which
+    makes a product's cost: ~29 us each on the main job's line), summed block by block
+    (:func:`~.band._band_mv2`); the same sum in another order than C's own product
+    (round-off). ``a`` = (a0, a1, a2, a3, a4, a5) (:func:`_coefficients`); kap, w: HHT-alpha's
+    weights, alpha, beta: par[_RA], par[_RB] (Structure.rayleigh). Returns (hM, hC, load)."""
+    a0, a1, a2, a3, a4, a5 = a
     kap, wgt, ra, rb = par[_KAP], par[_WGT], par[_RA], par[_RB]
     m = s.shape[0]
+    hM_s, hC_s = np.empty(m), np.empty(m)
     X, Y = np.empty(m), np.empty(m)
     for i in range(m):
-        X[i] = kap * hM_s[i] + ra * vC[i]
-        Y[i] = rb * vC[i] + wgt * s[i]
-    MX, KY = _band_mv(M[_ABM], X), _band_mv(M[_ABK], Y)
-    for i in range(m):
-        MX[i] += KY[i]
-    return MX
+        si, sdi, sddi = s[i], sd[i], sdd[i]
+        hm = a0 * si + a2 * sdi + a3 * sddi
+        hc = a1 * si + a4 * sdi + a5 * sddi
+        vc = hc + wgt * sdi
+        hM_s[i], hC_s[i] = hm, hc
+        X[i] = kap * hm + ra * vc
+        Y[i] = rb * vc + wgt * si
+    return hM_s, hC_s, _band_mv2(M[_ABM], X, M[_ABK], Y)
 
 
 @kernel
