@@ -9,9 +9,10 @@ Builds the preset's FE structure at its numerics, times (best of several repeats
 warm-up) one band product (M, C or K), one banded solve with the step's factor and one banded
 Cholesky factorisation (what a step cut by a node crossing or an event pays), then runs the
 compiled loop for a stretch of steps and prints the time per step beside them, with the
-counts of node crossings per step. A compiled step in contact does three band products with
-HHT-alpha (M, C and K for r_n; two with Newmark), one solve per active-set iteration, and a
-few tens of vector passes; the print-out says how much of the measured step that accounts for.
+counts of node crossings per step. A compiled step in contact does two band products (HHT-alpha
+with Rayleigh damping: M and K, integrator._hht_rayleigh; three with other damping; Newmark: M
+and C), one solve per active-set iteration, and a few tens of vector passes; the print-out says
+how much of the measured step that accounts for.
 The machine is shared: the load is printed, and only ratios within one run mean much.
 """
 
@@ -83,7 +84,9 @@ def main() -> None:
     per_step = (time.perf_counter() - t0) / args.steps
     crossings = solver.counters["node_crossings"] / max(solver.counters["steps"], 1)
     iters = solver.counters["dropper_iterations"] / max(solver.counters["steps"], 1)
-    n_mv = 3 if sim.integrator == "hht-alpha" else 2
+    # HHT-alpha: M, C and K for r_n, or M and K where C = alpha M + beta K (Rayleigh damping:
+    # integrator._hht_rayleigh); Newmark: M and C
+    n_mv = 3 if sim.integrator == "hht-alpha" and st.rayleigh is None else 2
     # each node crossing cuts the step: two pieces of other lengths, each a fresh factorisation
     accounted = n_mv * t_mv + iters * t_solve + 2 * crossings * t_fac
     print(
