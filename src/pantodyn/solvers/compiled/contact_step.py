@@ -33,7 +33,16 @@ from .droppers import (
     _slack_system,
     _wt_times,
 )
-from .integrator import _coefficients, _hht_forces, _hht_rayleigh, _regular_or, _step_length
+from .integrator import (
+    _axpy,
+    _coefficients,
+    _hht_forces,
+    _hht_rayleigh,
+    _pantograph_histories,
+    _pantograph_load,
+    _regular_or,
+    _step_length,
+)
 from .jit import inlined, kernel
 from .layout import (
     _ABC,
@@ -116,7 +125,7 @@ def _acc_contact(st, element, M, W, par):
     for i in range(slack.shape[0]):
         if slack[i]:
             _row_sub(rhs_s, kslack[i] * _row_dot(i, s, 1.0, B, Bp, Bj, Bv), i, B, Bp, Bj, Bv)
-    rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
+    rhs_p = _pantograph_load(pf, pc, yd, pk, y)
     x0_s = banded_solve(fac_M, rhs_s)
     x1_s = _local_solve(fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS])
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
@@ -129,7 +138,7 @@ def _acc_contact(st, element, M, W, par):
     sdd_new = np.empty(m)
     for i in range(m):
         sdd_new[i] = x0_s[i] + lam * x1_s[i]
-    ydd_new = x0_p + lam * x1_p
+    ydd_new = _axpy(x0_p, lam, x1_p)
     return (t, lam, True, s, sd, sdd_new, y, yd, ydd_new, slack) + st[MONOLITHIC:]
 
 
@@ -234,16 +243,21 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
         )
     else:
         x1_s = banded_solve(fac, n)
-    hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
+    hM_p, hC_p = _pantograph_histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
+    Chc_p = _small_mv(pc, hC_p)
+    n_p = y.shape[0]
+    rhs_p = np.empty(n_p)
     if hht:
-        rhs_p = pf + kap * (pm * hM_p) + _small_mv(pc, hC_p) + wgt * r_p
+        for i in range(n_p):
+            rhs_p[i] = pf[i] + kap * (pm[i] * hM_p[i]) + Chc_p[i] + wgt * r_p[i]
         c_p0 = a0 * kap
         g_n = m2v * _reader_dot(n10, sd, rows, sparse) + mvv * _reader_dot(n20, s, rows, sparse)
         g_n += mvv * zs2_0
         d1 = v * v * zs2 + wgt * g_n + (kap * hM_p[0] - _reader_dot(na, hM_s, rows, sparse))
         d1 += _reader_dot(vn1, hC_s, rows, sparse)
     else:
-        rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+        for i in range(n_p):
+            rhs_p[i] = pf[i] + pm[i] * hM_p[i] + Chc_p[i]
         c_p0 = a0
         d1 = v * v * zs2 + (hM_p[0] - _reader_dot(n, hM_s, rows, sparse))
         d1 += _reader_dot(vn1, hC_s, rows, sparse)
@@ -277,7 +291,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             else:
                 cZ = _rows_dot(Z, c_s)
             lam = (d1 - (cx0 - _dot(cZ, u0))) / (cx1 - _dot(cZ, u1))
-            corr = _rows_t_dot(Z, u0 + lam * u1)
+            corr = _rows_t_dot(Z, _axpy(u0, lam, u1))
             for i in range(m):
                 Q_s[i] = x0_s[i] + lam * x1_s[i] - corr[i]
         else:
@@ -289,7 +303,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             settled = True
             break
         slack = new_slack
-    Q_p = x0_p + lam * x1_p
+    Q_p = _axpy(x0_p, lam, x1_p)
     if not settled:
         cnt[_UNSETTLED] += 1
     if not (_is_finite(Q_s) and _is_finite(Q_p)):
@@ -299,7 +313,10 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
     for i in range(m):
         Qdd_s[i] = a0 * Q_s[i] - hM_s[i]
         Qd_s[i] = a1 * Q_s[i] - hC_s[i]
-    Qdd_p, Qd_p = a0 * Q_p - hM_p, a1 * Q_p - hC_p
+    Qdd_p, Qd_p = np.empty(n_p), np.empty(n_p)
+    for i in range(n_p):
+        Qdd_p[i] = a0 * Q_p[i] - hM_p[i]
+        Qd_p[i] = a1 * Q_p[i] - hC_p[i]
     Minv_n = _local_solve(
         fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
     )

@@ -23,7 +23,15 @@ from .droppers import (
     _slack_system,
     _wt_times,
 )
-from .integrator import _coefficients, _hht_forces, _hht_rayleigh, _regular_or, _step_length
+from .integrator import (
+    _coefficients,
+    _hht_forces,
+    _hht_rayleigh,
+    _pantograph_histories,
+    _pantograph_load,
+    _regular_or,
+    _step_length,
+)
 from .jit import inlined, kernel
 from .layout import (
     _ABC,
@@ -75,7 +83,7 @@ def _acc_free(st, M, par):
             c = _row_dot(i, s, kslack[i], B, Bp, Bj, Bv)
             if c != 0.0:
                 _row_sub(rhs_s, c, i, B, Bp, Bj, Bv)
-    rhs_p = pf - _small_mv(pc, yd) - _small_mv(pk, y)
+    rhs_p = _pantograph_load(pf, pc, yd, pk, y)
     sdd_new = banded_solve(fac_M, rhs_s)
     ydd_new = _small_mv(invMp, rhs_p)
     return (t, 0.0, False, s, sd, sdd_new, y, yd, ydd_new, slack) + st[MONOLITHIC:]
@@ -104,7 +112,10 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
     a0_m = a0 * kap if hht else a0
     fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
     m = s.shape[0]
-    hM_p, hC_p = a0 * y + a2 * yd + a3 * ydd, a1 * y + a4 * yd + a5 * ydd
+    hM_p, hC_p = _pantograph_histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
+    Chc_p = _small_mv(pc, hC_p)
+    n_p = y.shape[0]
+    rhs_p = np.empty(n_p)
     if hht:
         # HHT-alpha (NewmarkSolver._step): inertia / (1 + alpha), w r_n added (a free
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
@@ -124,7 +135,8 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
             base = np.empty(m)
             for i in range(m):
                 base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
-        rhs_p = pf + kap * (pm * hM_p) + (_small_mv(pc, hC_p) + wgt * r_p)
+        for i in range(n_p):
+            rhs_p[i] = pf[i] + kap * (pm[i] * hM_p[i]) + (Chc_p[i] + wgt * r_p[i])
     else:
         hM_s, hC_s = np.empty(m), np.empty(m)
         for i in range(m):
@@ -134,12 +146,16 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
         base = np.empty(m)
         for i in range(m):
             base[i] = MhM[i] + ChC[i]
-        rhs_p = pf + pm * hM_p + _small_mv(pc, hC_p)
+        for i in range(n_p):
+            rhs_p[i] = pf[i] + pm[i] * hM_p[i] + Chc_p[i]
     _scatter_sub(base, load_rows, load_values)
     # the pantograph alone: its solution does not depend on the slack set
     Q_p = _small_mv(inv_p, rhs_p)
-    Qdd_p = a0 * (Q_p - y) - a2 * yd - a3 * ydd
-    Qd_p = yd + h * ((1.0 - gamma) * ydd + gamma * Qdd_p)
+    Qdd_p, Qd_p = np.empty(n_p), np.empty(n_p)
+    for i in range(n_p):
+        qdd = a0 * (Q_p[i] - y[i]) - a2 * yd[i] - a3 * ydd[i]
+        Qdd_p[i] = qdd
+        Qd_p[i] = yd[i] + h * ((1.0 - gamma) * ydd[i] + gamma * qdd)
     settled = False
     Q_s = s
     for _ in range(ipar[_MAXITER]):

@@ -51,6 +51,41 @@ def _step_length(h, dt):
     return dt if abs(h - dt) <= 1e-9 * dt else h
 
 
+@inlined
+def _pantograph_histories(y, yd, ydd, a0, a1, a2, a3, a4, a5):
+    """Newmark's histories of the pantograph's coordinates, hM = a0 y + a2 y' + a3 y'' and
+    hC = a1 y + a4 y' + a5 y'' (n_p,) each, as loops: numba lowers a 1-D array expression with
+    its broadcasting checks and an allocation per operand, several times the code of the loop,
+    in the loop's module (compiled/jit.py); entry by entry the same operations."""
+    n_p = y.shape[0]
+    hM_p, hC_p = np.empty(n_p), np.empty(n_p)
+    for i in range(n_p):
+        hM_p[i] = a0 * y[i] + a2 * yd[i] + a3 * ydd[i]
+        hC_p[i] = a1 * y[i] + a4 * yd[i] + a5 * ydd[i]
+    return hM_p, hC_p
+
+
+@inlined
+def _axpy(x, a, y):
+    """x + a y (new array), as a loop (see :func:`_pantograph_histories`)."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = x[i] + a * y[i]
+    return out
+
+
+@inlined
+def _pantograph_load(pf, pc, yd, pk, y):
+    """f_p - C_p y' - K_p y (n_p,), the pantograph's load less its damping and stiffness
+    forces (the consistent accelerations' right-hand side), as a loop (see
+    :func:`_pantograph_histories`)."""
+    Cy, Ky = _small_mv(pc, yd), _small_mv(pk, y)
+    out = np.empty(pf.shape[0])
+    for i in range(pf.shape[0]):
+        out[i] = pf[i] - Cy[i] - Ky[i]
+    return out
+
+
 @kernel
 def _regular_or(h, dt, M, a0, a1):
     """The factorised base K + a0 M + a1 C and the pantograph block's inverse: kept for the
@@ -120,6 +155,9 @@ def _hht_forces(r_s, scale, st, n0, rows, sparse, e0, M, par):
             j = rows[q] if sparse else q
             if j >= 0:
                 r_s[j] -= f * n0[j]
-    r_p = _small_mv(M[_PC], yd) + _small_mv(M[_PK], y) - M[_PF]
+    Cy, Ky, pf = _small_mv(M[_PC], yd), _small_mv(M[_PK], y), M[_PF]
+    r_p = np.empty(pf.shape[0])
+    for i in range(pf.shape[0]):
+        r_p[i] = Cy[i] + Ky[i] - pf[i]
     r_p[0] += par[_SHARE] * force
     return r_p

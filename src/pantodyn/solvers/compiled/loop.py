@@ -11,6 +11,7 @@ import numpy as np
 from .band import _copy, _count, _is_finite, _rows_times, _search_left, _search_right
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
+from .integrator import _axpy
 from .jit import entry, inlined, kernel
 from .layout import (
     _CHATTER,
@@ -64,7 +65,7 @@ def _impact(st, element, M, W, par):
     )
     P = max(yd[0] - zd, 0.0) / (share / pm[0] + _reader_dot(n, Minv_n, rows, sparse))
     fst[_IMPULSE] += P
-    sd_new = sd + Minv_n * P
+    sd_new = _axpy(sd, P, Minv_n)
     yd_new = yd.copy()
     yd_new[0] -= share * P / pm[0]
     new = (t, force, contact, s, sd_new, sdd, y, yd_new, ydd, slack) + st[MONOLITHIC:]
