@@ -268,8 +268,11 @@ def _band_mv2(aa, x, ab, y):
     for b0 in range(0, n, _BLOCK):
         b1 = min(b0 + _BLOCK, n)
         ob = out[b0:b1]
-        _band_block(aa, x, ob, b0, b1)
-        _band_block(ab, y, tmp, b0, b1)
+        # A x into the block, then B y beside it: one copy of the block's code for both (its
+        # compile is most of this kernel's)
+        for q in range(2):
+            a, v, t = (aa, x, ob) if q == 0 else (ab, y, tmp[: b1 - b0])
+            _band_block(a, v, t, b0, b1)
         for j in range(b1 - b0):
             ob[j] += tmp[j]
     return out
