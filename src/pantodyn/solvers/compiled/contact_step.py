@@ -38,7 +38,7 @@ from .integrator import (
     _coefficients,
     _hht_forces,
     _hht_rayleigh,
-    _pantograph_histories,
+    _histories,
     _pantograph_load,
     _regular_or,
     _step_length,
@@ -216,10 +216,9 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             hM_s, hC_s, rhs_s = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par)
             r_p = _hht_forces(rhs_s, wgt, st, n0, rows, sparse, e0_0, M, par)
         else:
-            hM_s, hC_s, vC = np.empty(m), np.empty(m), np.empty(m)
+            hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
+            vC = np.empty(m)
             for i in range(m):
-                hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-                hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
                 vC[i] = hC_s[i] + wgt * sd[i]
             r_s = _band_mv(M[_ABK], s)
             r_p = _hht_forces(r_s, 1.0, st, n0, rows, sparse, e0_0, M, par)
@@ -228,10 +227,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             for i in range(m):
                 rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
-        hM_s, hC_s = np.empty(m), np.empty(m)
-        for i in range(m):
-            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+        hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         rhs_s = np.empty(m)
         for i in range(m):
@@ -243,7 +239,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
         )
     else:
         x1_s = banded_solve(fac, n)
-    hM_p, hC_p = _pantograph_histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
+    hM_p, hC_p = _histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
     Chc_p = _small_mv(pc, hC_p)
     n_p = y.shape[0]
     rhs_p = np.empty(n_p)

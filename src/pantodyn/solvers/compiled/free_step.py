@@ -27,7 +27,7 @@ from .integrator import (
     _coefficients,
     _hht_forces,
     _hht_rayleigh,
-    _pantograph_histories,
+    _histories,
     _pantograph_load,
     _regular_or,
     _step_length,
@@ -112,7 +112,7 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
     a0_m = a0 * kap if hht else a0
     fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
     m = s.shape[0]
-    hM_p, hC_p = _pantograph_histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
+    hM_p, hC_p = _histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
     Chc_p = _small_mv(pc, hC_p)
     n_p = y.shape[0]
     rhs_p = np.empty(n_p)
@@ -124,10 +124,9 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
             hM_s, hC_s, base = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par)
             r_p = _hht_forces(base, wgt, st, sd, W[12], sparse, e0_0, M, par)
         else:
-            hM_s, hC_s, vC = np.empty(m), np.empty(m), np.empty(m)
+            hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
+            vC = np.empty(m)
             for i in range(m):
-                hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-                hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
                 vC[i] = hC_s[i] + wgt * sd[i]
             r_s = _band_mv(M[_ABK], s)
             r_p = _hht_forces(r_s, 1.0, st, sd, W[12], sparse, e0_0, M, par)
@@ -138,10 +137,7 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
         for i in range(n_p):
             rhs_p[i] = pf[i] + kap * (pm[i] * hM_p[i]) + (Chc_p[i] + wgt * r_p[i])
     else:
-        hM_s, hC_s = np.empty(m), np.empty(m)
-        for i in range(m):
-            hM_s[i] = a0 * s[i] + a2 * sd[i] + a3 * sdd[i]
-            hC_s[i] = a1 * s[i] + a4 * sd[i] + a5 * sdd[i]
+        hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
         MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
         base = np.empty(m)
         for i in range(m):

@@ -52,22 +52,23 @@ def _step_length(h, dt):
 
 
 @inlined
-def _pantograph_histories(y, yd, ydd, a0, a1, a2, a3, a4, a5):
-    """Newmark's histories of the pantograph's coordinates, hM = a0 y + a2 y' + a3 y'' and
-    hC = a1 y + a4 y' + a5 y'' (n_p,) each, as loops: numba lowers a 1-D array expression with
-    its broadcasting checks and an allocation per operand, several times the code of the loop,
-    in the loop's module (compiled/jit.py); entry by entry the same operations."""
-    n_p = y.shape[0]
-    hM_p, hC_p = np.empty(n_p), np.empty(n_p)
-    for i in range(n_p):
-        hM_p[i] = a0 * y[i] + a2 * yd[i] + a3 * ydd[i]
-        hC_p[i] = a1 * y[i] + a4 * yd[i] + a5 * ydd[i]
-    return hM_p, hC_p
+def _histories(y, yd, ydd, a0, a1, a2, a3, a4, a5):
+    """Newmark's histories hM = a0 y + a2 y' + a3 y'' and hC = a1 y + a4 y' + a5 y'' of a
+    displacement, velocity and acceleration (n,) each (the structure's or the pantograph's), as
+    a loop: numba lowers a 1-D array expression with broadcasting checks and an allocation per
+    operand, several times the code of the loop, in the loop's module (compiled/jit.py); entry by
+    entry the same operations."""
+    n = y.shape[0]
+    hM, hC = np.empty(n), np.empty(n)
+    for i in range(n):
+        hM[i] = a0 * y[i] + a2 * yd[i] + a3 * ydd[i]
+        hC[i] = a1 * y[i] + a4 * yd[i] + a5 * ydd[i]
+    return hM, hC
 
 
 @inlined
 def _axpy(x, a, y):
-    """x + a y (new array), as a loop (see :func:`_pantograph_histories`)."""
+    """x + a y (new array), as a loop (see :func:`_histories`)."""
     out = np.empty(x.shape[0])
     for i in range(x.shape[0]):
         out[i] = x[i] + a * y[i]
@@ -78,7 +79,7 @@ def _axpy(x, a, y):
 def _pantograph_load(pf, pc, yd, pk, y):
     """f_p - C_p y' - K_p y (n_p,), the pantograph's load less its damping and stiffness
     forces (the consistent accelerations' right-hand side), as a loop (see
-    :func:`_pantograph_histories`)."""
+    :func:`_histories`)."""
     Cy, Ky = _small_mv(pc, yd), _small_mv(pk, y)
     out = np.empty(pf.shape[0])
     for i in range(pf.shape[0]):

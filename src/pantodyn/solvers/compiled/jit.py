@@ -43,6 +43,12 @@ and from 37.6 to 33.7 s (direct-imex) in this venv at load 0.5-0.9
 (``benchmarks/bench_first_run.py``; docs/performance.md, eleventh session). The
 statistics of the main job are identical to the last digit.
 
+numba also lowers each 1-D array expression (``a0 * y + a2 * yd``) with an allocation and
+broadcasting checks per operand: the steps' expressions on the pantograph's few coordinates
+are loops instead (:func:`~.integrator._histories`, ``_axpy``, ``_pantograph_load``), which
+took ``run_chunk``'s unoptimised IR from 83 950 to 77 304 lines and its compile by 1.5-2.3 s
+(docs/performance.md, twelfth session).
+
 What did not help (measured): passing a kernel only the arrays it reads instead of the model
 tuple (no change), numba's optimisation level 1 or 2 instead of 3 (within 1 s), numba's
 literal dispatch on the integrator (``numba.literally``: 77 s, it compiles twice), an
