@@ -381,6 +381,14 @@ class Modal(_Section):
         description="[Hz] basis = 'components': keep each span's fixed-interface modes (the "
         "masts' DOFs clamped) below this frequency (max_freq is then not used)",
     )
+    coordinates: Literal["modal", "craig-bampton"] = Field(
+        "modal",
+        description="the coordinates 'modal-newmark' integrates in: 'modal' (the basis "
+        "orthonormalised, M = I and K diagonal) or 'craig-bampton' (basis = 'components' "
+        "only: each span's own modes and the masts' DOFs, without the reduced eigen-solve; "
+        "the same subspace, so the same results to round-off; Rayleigh damping; "
+        "docs/components.md)",
+    )
 
     @model_validator(mode="after")
     def _check_cutoff(self):
@@ -392,6 +400,12 @@ class Modal(_Section):
                 "modal.basis = 'components' (its cut-off is modal.component_max_freq = "
                 f"{self.component_max_freq:g} Hz): set modal.basis = 'global' for the line's "
                 f"modes below {self.max_freq:g} Hz, or modal.component_max_freq"
+            )
+        if self.coordinates == "craig-bampton" and self.basis != "components":
+            raise ValueError(
+                f"modal.coordinates = 'craig-bampton' with modal.basis = {self.basis!r}: the "
+                "Craig-Bampton coordinates are those of the component basis; set modal.basis = "
+                "'components'"
             )
         return self
 

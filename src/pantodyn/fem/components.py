@@ -300,7 +300,68 @@ def component_basis(
         return _component_basis(cat, max_freq, correction, window, contact_stride, rtol)
 
 
-def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) -> ComponentBasis:
+@dataclass(frozen=True)
+class CraigBampton:
+    """The Craig-Bampton reduced system in its own coordinates ``r = [q; u_b]``: each
+    component's interior basis (its fixed-interface modes and corrections, M- and
+    K-orthonormal) and the interface DOFs themselves, ``u = T r``; no reduced eigen-solve.
+
+    The reduced matrices are bordered-diagonal (module docstring):
+    ``M^ = [[I, M_qb], [M_bq, M_bb]]``, ``K^ = [[diag(lam), K_qb], [K_bq, K_bb]]``, and a row of
+    ``M_qb`` (``K_qb``) is nonzero only at the interface DOFs its component touches (those of
+    its two masts).
+
+    Attributes
+    ----------
+    T : (n_free, nq + nb) sparse CSC [1/sqrt(kg) for the q columns, - for the b columns]
+    lam : (nq,) [(rad/s)^2] — the components' Ritz values, component by component
+    M_qb, K_qb : (nq, nb) [sqrt(kg), N/(m sqrt(kg))]; M_bb, K_bb : (nb, nb) [kg, N/m]
+    offsets : (n_components + 1,) int — component c's q coordinates are offsets[c]:offsets[c+1]
+    border : (n_components, 2) int — the interface columns component c touches are
+        border[c, 0] <= j < border[c, 1] (contiguous: the masts' DOFs in order)
+    partition, groups, n_modes, n_corrections, n_eigensolves, info : as in ComponentBasis
+    """
+
+    T: sp.csc_matrix
+    lam: np.ndarray
+    M_qb: np.ndarray
+    K_qb: np.ndarray
+    M_bb: np.ndarray
+    K_bb: np.ndarray
+    offsets: np.ndarray
+    border: np.ndarray
+    partition: Partition
+    groups: np.ndarray
+    n_modes: np.ndarray
+    n_corrections: np.ndarray
+    n_eigensolves: int
+    info: dict = field(default_factory=dict)
+
+    @property
+    def nq(self) -> int:
+        return int(self.offsets[-1])
+
+    @property
+    def nb(self) -> int:
+        return self.M_bb.shape[0]
+
+
+def craig_bampton(
+    cat: Catenary,
+    max_freq: float,
+    correction: str = "droppers+contact",
+    window=None,
+    contact_stride: int = 1,
+    rtol: float = IDENTICAL_RTOL,
+) -> CraigBampton:
+    """The Craig-Bampton reduced system (:class:`CraigBampton`) of the line, with the static
+    corrections; the arguments as :func:`component_basis`, which orthonormalises it. One BLAS
+    thread (as there)."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _craig_bampton(cat, max_freq, correction, window, contact_stride, rtol)
+
+
+def _craig_bampton(cat, max_freq, correction, window, contact_stride, rtol) -> CraigBampton:
     clock = [time.perf_counter()]
     seconds = {}
 
@@ -328,12 +389,13 @@ def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) ->
 
     # constraint modes (columns of T_b) and each component's interior basis Q_c
     tb_rows, tb_cols, tb_vals = [b], [np.arange(nb)], [np.ones(nb)]
-    Q, lam, n_modes, n_corr = [], [], [], []
+    Q, lam, n_modes, n_corr, border_cols = [], [], [], [], []
     for c, comp in enumerate(part.components):
         Kc, Mc = blocks[c]
         lu = spla.splu(Kc.tocsc())
         K_ib = K[comp][:, b]
         cols = np.unique(K_ib.nonzero()[1])
+        border_cols.append(cols)
         psi = -lu.solve(K_ib[:, cols].toarray())
         tb_rows.append(np.repeat(comp, len(cols)))
         tb_cols.append(np.tile(cols, len(comp)))
@@ -355,12 +417,68 @@ def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) ->
     lam = np.concatenate(lam)
     lap("components")
 
-    # the bordered reduced matrices (block by block: Q_c lives on component c's rows) and
-    # their standard form A = L^-1 K^ L^-T
+    # the bordered reduced matrices, block by block: Q_c lives on component c's rows
     MTb, KTb = (M @ Tb).toarray(), (K @ Tb).toarray()
     M_qb = np.vstack([q.T @ MTb[comp] for q, comp in zip(Q, part.components, strict=True)])
     K_qb = np.vstack([q.T @ KTb[comp] for q, comp in zip(Q, part.components, strict=True)])
     M_bb, K_bb = Tb.T @ MTb, Tb.T @ KTb
+    border = np.zeros((len(part.components), 2), dtype=int)
+    for c, (lo, hi) in enumerate(zip(offsets[:-1], offsets[1:], strict=True)):
+        touched = np.flatnonzero(np.abs(M_qb[lo:hi]).max(axis=0, initial=0.0) > 0.0)
+        touched = np.union1d(touched, border_cols[c])
+        if len(touched):
+            border[c] = touched[0], touched[-1] + 1
+    # T = [Q_1 ... Q_C | T_b]
+    rows = [np.repeat(comp, q.shape[1]) for q, comp in zip(Q, part.components, strict=True)]
+    cols = [
+        np.tile(np.arange(lo, hi), len(comp))
+        for comp, lo, hi in zip(part.components, offsets[:-1], offsets[1:], strict=True)
+    ]
+    vals = [q.ravel() for q in Q]
+    Tb = Tb.tocoo()
+    T = sp.csc_matrix(
+        (
+            np.concatenate(vals + [Tb.data]),
+            (np.concatenate(rows + [Tb.row]), np.concatenate(cols + [Tb.col + nq])),
+        ),
+        (n, nq + nb),
+    )
+    lap("reduced_matrices")
+    return CraigBampton(
+        T=T,
+        lam=lam,
+        M_qb=M_qb,
+        K_qb=K_qb,
+        M_bb=M_bb,
+        K_bb=K_bb,
+        offsets=offsets,
+        border=border,
+        partition=part,
+        groups=groups,
+        n_modes=np.array(n_modes),
+        n_corrections=np.array(n_corr),
+        n_eigensolves=len(modes),
+        info={
+            "n_interface": nb,
+            "n_reduced": nq + nb,
+            "max_abs_K_qb": float(np.abs(K_qb).max(initial=0.0)),
+            "seconds": seconds,
+        },
+    )
+
+
+def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) -> ComponentBasis:
+    cb = _craig_bampton(cat, max_freq, correction, window, contact_stride, rtol)
+    seconds = cb.info["seconds"]
+    clock = [time.perf_counter()]
+
+    def lap(name):
+        clock.append(time.perf_counter())
+        seconds[name] = clock[-1] - clock[-2]
+
+    nq, nb, lam = cb.nq, cb.nb, cb.lam
+    M_qb, K_qb, M_bb, K_bb = cb.M_qb, cb.K_qb, cb.M_bb, cb.K_bb
+    part = cb.partition
     S = M_bb - M_qb.T @ M_qb
     Ls = np.linalg.cholesky(0.5 * (S + S.T))
     P = -sla.solve_triangular(Ls, M_qb.T, lower=True)  # (nb, nq)
@@ -380,23 +498,19 @@ def _component_basis(cat, max_freq, correction, window, contact_stride, rtol) ->
     Vb = V[nq:].copy()
     Xq = V[:nq]
     Xq += P.T @ Vb
-    vectors = np.asarray(Tb @ (Ls_inv_T @ Vb))
-    for q, comp, lo, hi in zip(Q, part.components, offsets[:-1], offsets[1:], strict=True):
-        vectors[comp] += q @ Xq[lo:hi]
+    T = cb.T
+    vectors = np.asarray(T[:, nq:] @ (Ls_inv_T @ Vb))
+    for comp, lo, hi in zip(part.components, cb.offsets[:-1], cb.offsets[1:], strict=True):
+        vectors[comp] += T[comp][:, lo:hi].toarray() @ Xq[lo:hi]
     del V, Xq
     lap("basis")
     return ComponentBasis(
         vectors=vectors,
         omega=np.sqrt(np.maximum(w2, 0.0)),
         partition=part,
-        groups=groups,
-        n_modes=np.array(n_modes),
-        n_corrections=np.array(n_corr),
-        n_eigensolves=len(modes),
-        info={
-            "n_interface": nb,
-            "n_reduced": nq + nb,
-            "max_abs_K_qb": float(np.abs(K_qb).max(initial=0.0)),
-            "seconds": seconds,
-        },
+        groups=cb.groups,
+        n_modes=cb.n_modes,
+        n_corrections=cb.n_corrections,
+        n_eigensolves=cb.n_eigensolves,
+        info=cb.info,
     )

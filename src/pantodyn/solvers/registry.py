@@ -149,7 +149,14 @@ def make_solver(
         solver = engine(st, pan, contact, **integrator, **common)
         solver.compiled_refusal = refusal
         return solver
+    if name == "modal-newmark" and cfg.modal.coordinates == "craig-bampton":
+        return _craig_bampton_newmark(cfg, cat, pan, contact, window, integrator, common)
     if name in ("modal-rk4", "modal-newmark"):
+        if cfg.modal.coordinates == "craig-bampton":
+            raise ValueError(
+                "modal.coordinates = 'craig-bampton': integrated by 'modal-newmark' only "
+                "(modal-rk4 needs the orthonormal modal coordinates, modal.coordinates = 'modal')"
+            )
         info: dict = {}
         basis, omega = config_basis(cfg, cat, window, info)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
@@ -172,6 +179,23 @@ def make_solver(
         solver.basis_from_cache = info["from_cache"]
         return solver
     raise ValueError(f"simulation.solver = {name!r}: allowed {', '.join(SOLVERS)}")
+
+
+def _craig_bampton_newmark(cfg, cat, pan, contact, window, integrator, common):
+    """``modal-newmark`` in the component basis' own Craig-Bampton coordinates
+    (``modal.coordinates = 'craig-bampton'``: no reduced eigen-solve)."""
+    from ..fem.components import craig_bampton
+    from .structure import craig_bampton_structure
+
+    mc = cfg.modal
+    cb = craig_bampton(cat, mc.component_max_freq, mc.correction, window)
+    st = craig_bampton_structure(cat, cb, cfg.damping)
+    engine, refusal = _newmark_engine(cfg, st, contact)
+    solver = engine(st, pan, contact, **integrator, **common)
+    solver.compiled_refusal = refusal
+    solver.basis_size = st.n
+    solver.basis_from_cache = False
+    return solver
 
 
 def make_train_solver(

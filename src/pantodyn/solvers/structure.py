@@ -60,6 +60,10 @@ class Structure:
     basis : (n_free, n_s) or None — FE free-DOF displacement = basis @ s (modal only)
     rayleigh : (alpha [1/s], beta [s]) where C is alpha M + beta K (FE, Rayleigh damping),
         else None: a solver may then form C x as alpha M x + beta K x
+    bordered : the compiled loop's form of bordered-diagonal M, C, K (the Craig-Bampton
+        coordinates, :func:`craig_bampton_structure`): ``(diagonals (3, n) of K, M, C, borders
+        of K, M, C)``, each border ``(E (nq, w), start (nq,), F (nb, nb))``
+        (:mod:`pantodyn.solvers.compiled.bordered`); None otherwise
     """
 
     kind: str
@@ -71,6 +75,7 @@ class Structure:
     support_rows: object
     basis: np.ndarray | None = None
     rayleigh: tuple[float, float] | None = None
+    bordered: tuple | None = None
     _free_index: np.ndarray = field(default=None, repr=False)
     _reader_cache: dict = field(default_factory=dict, repr=False)
 
@@ -138,7 +143,7 @@ class Structure:
                     static,
                     None if ok.all() else ok,
                     np.arange(self.n),
-                    self.basis[idx[ok]],
+                    basis_rows(self.basis, idx[ok]),
                 )
         return cache[e]
 
@@ -293,5 +298,101 @@ def modal_structure(cat: Catenary, basis: np.ndarray, damping: Damping, omega=No
         B=np.asarray(cat.B_droppers[:, f] @ basis),
         support_rows=np.asarray(rows @ basis),
         basis=basis,
+        _free_index=_free_index(cat),
+    )
+
+
+def basis_rows(basis, idx: np.ndarray) -> np.ndarray:
+    """Rows ``idx`` (any shape) of a basis (n_free, m), dense or sparse, as a dense array
+    (idx.shape + (m,))."""
+    idx = np.asarray(idx)
+    if sp.issparse(basis):
+        rows = sp.csr_matrix(basis)[idx.ravel()].toarray()
+    else:
+        rows = np.asarray(basis)[idx.ravel()]
+    return rows.reshape(idx.shape + (basis.shape[1],))
+
+
+def craig_bampton_structure(cat: Catenary, cb, damping: Damping) -> Structure:
+    """The line in the Craig-Bampton coordinates ``r = [q; u_b]`` of ``cb``
+    (:class:`pantodyn.fem.components.CraigBampton`): u = T r, no reduced eigen-solve.
+
+    M, C, K are bordered-diagonal, (n, n) sparse with n = nq + nb: each span's coordinates
+    M- and K-orthonormal among themselves (``M_qq = I``, ``K_qq = diag(lam)``: the Rayleigh-Ritz
+    step of each span, to round-off, which is dropped here as the modal path drops the
+    projection's off-diagonal round-off), coupled to their own span's interface DOFs only
+    (``M_qb``, ``K_qb``), and the interface block ``M_bb``, ``K_bb``. Rayleigh damping only:
+    ``C = alpha M + beta K`` keeps the form (a viscous C projected would couple each span's
+    coordinates among themselves).
+
+    Newmark's and HHT-alpha's steps, the contact constraint and the dropper rows do not depend
+    on the coordinates chosen in a subspace, so a run here gives what ``modal-newmark`` gives
+    on the component basis (which orthonormalises the same subspace) to round-off
+    (tests/verification/test_craig_bampton.py).
+    """
+    if damping.kind != "rayleigh":
+        raise ValueError(
+            f"damping.kind = {damping.kind!r}: modal.coordinates = 'craig-bampton' needs "
+            "'rayleigh' damping (C = alpha M + beta K keeps the coordinates' bordered form)"
+        )
+    nq, nb = cb.nq, cb.nb
+    n = nq + nb
+    # each q row's border strip: w columns from start (the span's interface DOFs)
+    widths = cb.border[:, 1] - cb.border[:, 0]
+    w = max(int(widths.max(initial=0)), 1)
+    w = min(w, nb)
+    start = np.zeros(nq, dtype=np.int64)
+    for c, (lo, hi) in enumerate(zip(cb.offsets[:-1], cb.offsets[1:], strict=True)):
+        start[lo:hi] = min(int(cb.border[c, 0]), nb - w)
+    cols = start[:, None] + np.arange(w)[None, :]  # (nq, w)
+    rows_q = np.arange(nq)[:, None]
+
+    def strip(A_qb):
+        E = np.ascontiguousarray(A_qb[rows_q, cols])
+        # nothing outside the strips (the partition's: a span touches its masts only)
+        outside = np.abs(A_qb).sum() - np.abs(E).sum()
+        if outside > 1e-12 * max(np.abs(A_qb).sum(), 1e-300):
+            raise ValueError("the Craig-Bampton coupling reaches beyond a span's own masts")
+        return E
+
+    a, b = float(damping.alpha), float(damping.beta)
+    E_M, E_K = strip(cb.M_qb), strip(cb.K_qb)
+    F_M = np.ascontiguousarray(0.5 * (cb.M_bb + cb.M_bb.T))
+    F_K = np.ascontiguousarray(0.5 * (cb.K_bb + cb.K_bb.T))
+    d_M = np.concatenate([np.ones(nq), np.zeros(nb)])
+    d_K = np.concatenate([cb.lam, np.zeros(nb)])
+    forms = {
+        "K": (d_K, E_K, F_K),
+        "M": (d_M, E_M, F_M),
+        "C": (a * d_M + b * d_K, a * E_M + b * E_K, a * F_M + b * F_K),
+    }
+
+    def assemble(d, E, F):
+        r = np.repeat(np.arange(nq), w)
+        c = nq + cols.ravel()
+        top = sp.coo_matrix((E.ravel(), (r, c)), (n, n))
+        Fb = sp.coo_matrix(F)
+        inter = sp.coo_matrix((Fb.data, (Fb.row + nq, Fb.col + nq)), (n, n))
+        return (sp.diags(d) + top + top.T + inter).tocsr()
+
+    mats = {k: assemble(*v) for k, v in forms.items()}
+    T = cb.T.tocsr()
+    f = cat.free
+    rows = _free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes))
+    bordered = (
+        np.stack([forms[k][0] for k in ("K", "M", "C")]),
+        tuple((np.ascontiguousarray(forms[k][1]), start, forms[k][2]) for k in ("K", "M", "C")),
+    )
+    return Structure(
+        kind="modal",
+        cat=cat,
+        M=mats["M"],
+        C=mats["C"],
+        K=mats["K"],
+        B=sp.csr_matrix(cat.B_droppers[:, f] @ T),
+        support_rows=sp.csr_matrix(rows @ T),
+        basis=T,
+        rayleigh=(a, b),
+        bordered=bordered,
         _free_index=_free_index(cat),
     )

@@ -15,7 +15,6 @@ import numpy as np
 
 from .band import (
     _any,
-    _band_mv,
     _dot,
     _equal,
     _is_finite,
@@ -23,8 +22,8 @@ from .band import (
     _rows_t_dot,
     _scatter_sub,
     _small_mv,
-    banded_solve,
 )
+from .bordered import _BC, _BK, _BM, _FBM, _FBREG, _mass_solve, _mv, _solve
 from .droppers import (
     _dropper_slack,
     _row_dot,
@@ -103,7 +102,7 @@ def _project(n, n1, zs, zs1, v, share, m0, Minv_n, s, sd, y, yd, rows, sparse):
 
 
 @kernel
-def _acc_contact(st, element, M, W, par):
+def _acc_contact(st, element, M, W, par, arrow):
     """Consistent accelerations in contact (NewmarkSolver._accelerations_lagrange)."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
     fac_M, pc = M[_FAC_M], M[_PC]
@@ -115,7 +114,7 @@ def _acc_contact(st, element, M, W, par):
     n, n1, n2 = w[0], w[1], w[2]
     zs2 = wval[2]
     m = s.shape[0]
-    Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
+    Csd, Ks = _mv(M[_ABC], sd, arrow, _BC), _mv(M[_ABK], s, arrow, _BK)
     rhs_s = np.empty(m)
     for i in range(m):
         rhs_s[i] = -Csd[i] - Ks[i]
@@ -126,8 +125,10 @@ def _acc_contact(st, element, M, W, par):
         if slack[i]:
             _row_sub(rhs_s, kslack[i] * _row_dot(i, s, 1.0, B, Bp, Bj, Bv), i, B, Bp, Bj, Bv)
     rhs_p = _pantograph_load(pf, pc, yd, pk, y)
-    x0_s = banded_solve(fac_M, rhs_s)
-    x1_s = _local_solve(fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS])
+    x0_s = _mass_solve(fac_M, rhs_s, arrow)
+    x1_s = _local_solve(
+        fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS], arrow, _FBM
+    )
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
     rest = v * v * zs2 + 2.0 * v * _reader_dot(n1, sd, rows, sparse)
@@ -143,7 +144,7 @@ def _acc_contact(st, element, M, W, par):
 
 
 @inlined
-def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
+def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product, arrow):
     """One Newmark step in contact (NewmarkSolver._step_lagrange): the multiplier, the
     slack-dropper active set (Woodbury), the projection.
 
@@ -194,7 +195,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
     # (the inertia's coefficient first: a conditional expression inside the call would make
     # numba merge the arguments before it, M among them, over its two branches: a copy of M)
     a0_m = a0 * kap if hht else a0
-    fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
+    fac, fbd, inv_p = _regular_or(h, dt, M, a0_m, a1, arrow)
     # Newmark: Q'' = a0 Q - hM, Q' = a1 Q - hC; the constraint c.Q = d1; x1 along Gc
     c_s, vn1 = np.empty(m), np.empty(m)
     m2v, mvv = -2.0 * v, -v * v
@@ -213,32 +214,32 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
         # inertia / (1 + alpha); w (r_n - G_n lambda_n) with the structure's C s'_n folded
         # into the C product
         if c_product is None:  # C = alpha M + beta K (loop.py; integrator._hht_rayleigh)
-            hM_s, hC_s, rhs_s = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par)
+            hM_s, hC_s, rhs_s = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par, arrow)
             r_p = _hht_forces(rhs_s, wgt, st, n0, rows, sparse, e0_0, M, par)
         else:
             hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
             vC = np.empty(m)
             for i in range(m):
                 vC[i] = hC_s[i] + wgt * sd[i]
-            r_s = _band_mv(M[_ABK], s)
+            r_s = _mv(M[_ABK], s, arrow, _BK)
             r_p = _hht_forces(r_s, 1.0, st, n0, rows, sparse, e0_0, M, par)
-            MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
+            MhM, ChC = _mv(M[_ABM], hM_s, arrow, _BM), _mv(M[_ABC], vC, arrow, _BC)
             rhs_s = np.empty(m)
             for i in range(m):
                 rhs_s[i] = kap * MhM[i] + ChC[i] + wgt * r_s[i]
     else:
         hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
-        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
+        MhM, ChC = _mv(M[_ABM], hM_s, arrow, _BM), _mv(M[_ABC], hC_s, arrow, _BC)
         rhs_s = np.empty(m)
         for i in range(m):
             rhs_s[i] = MhM[i] + ChC[i]
     _scatter_sub(rhs_s, load_rows, load_values)
     if h == dt:
         x1_s = _local_solve(
-            fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP]
+            fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP], arrow, _FBREG
         )
     else:
-        x1_s = banded_solve(fac, n)
+        x1_s = _solve(fac, n, arrow, fbd)
     hM_p, hC_p = _histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
     Chc_p = _small_mv(pc, hC_p)
     n_p = y.shape[0]
@@ -270,13 +271,13 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
             _slack_preload(rhs, slack, kslack, e0, B, Bp, Bj, Bv)
         else:
             rhs = rhs_s
-        x0_s = banded_solve(fac, rhs)
+        x0_s = _solve(fac, rhs, arrow, fbd)
         cx0 = _reader_dot(c_s, x0_s, rows, sparse) + c_p0 * x0_p[0]
         Q_s = np.empty(m)
         if _any(slack):
             # Woodbury: x_j -> x_j - Z u_j, u_j = S^-1 W^T x_j
             Z, Wt, S, S_inv = _slack_system(
-                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
+                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc, arrow, fbd
             )
             u0 = _small_mv(S_inv, _wt_times(slack, kslack, Wt, x0_s, B, Bp, Bj, Bv))
             u1 = _small_mv(S_inv, _wt_times(slack, kslack, Wt, x1_s, B, Bp, Bj, Bv))
@@ -314,7 +315,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product):
         Qdd_p[i] = a0 * Q_p[i] - hM_p[i]
         Qd_p[i] = a1 * Q_p[i] - hC_p[i]
     Minv_n = _local_solve(
-        fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
+        fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS], arrow, _FBM
     )
     drift = _project(
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse

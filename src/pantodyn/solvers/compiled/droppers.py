@@ -19,8 +19,8 @@ from .band import (
     _rows_times,
     _scaled_dot,
     _small_inv,
-    banded_solve,
 )
+from .bordered import _solve
 from .jit import inlined, kernel
 
 
@@ -63,7 +63,9 @@ def _wt_times(slack, kslack, Wt, x, B, Bp, Bj, Bv):
 
 
 @kernel
-def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, Sc, Sinvc):
+def _slack_system(
+    slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, Sc, Sinvc, arrow, fbd
+):
     """The Woodbury pieces of the slack droppers (_BlockSolve.slack_system), one row per
     dropper: Z (k, m) = A^-1 B_i, Wt (k, m) = k_i B_i, S = I + Wt Z^T and its inverse.
     The last set of the regular step is kept in the cache arrays."""
@@ -78,7 +80,7 @@ def _slack_system(slack, regular, fac, B, kslack, cache_key, cache_n, Zc, Wtc, S
     for i in range(slack.shape[0]):  # row j: the j-th slack dropper i
         if not slack[i]:
             continue
-        _copy(Z[j], banded_solve(fac, B[i]))
+        _copy(Z[j], _solve(fac, B[i], arrow, fbd))
         Bi, Wtj, ki = B[i], Wt[j], kslack[i]
         for q in range(Bi.shape[0]):
             Wtj[q] = ki * Bi[q]

@@ -7,14 +7,13 @@ import numpy as np
 
 from .band import (
     _any,
-    _band_mv,
     _equal,
     _is_finite,
     _rows_t_dot,
     _scatter_sub,
     _small_mv,
-    banded_solve,
 )
+from .bordered import _BC, _BK, _BM, _mass_solve, _mv, _solve
 from .droppers import (
     _dropper_slack,
     _row_dot,
@@ -63,7 +62,7 @@ from .state import MONOLITHIC, messenger_at
 
 
 @kernel
-def _acc_free(st, M, par):
+def _acc_free(st, M, par, arrow):
     """Consistent accelerations in free flight (NewmarkSolver._accelerations, general path:
     the slack droppers' stiffness change on the right-hand side, the mass matrix)."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
@@ -75,7 +74,7 @@ def _acc_free(st, M, par):
     e0 = messenger_at(rhs_s, st, M, par)  # (IMEX: the messenger's load added)
     Bp, Bj, Bv = M[_BP], M[_BJ], M[_BV]
     _slack_preload(rhs_s, slack, kslack, e0, B, Bp, Bj, Bv)
-    Csd, Ks = _band_mv(M[_ABC], sd), _band_mv(M[_ABK], s)
+    Csd, Ks = _mv(M[_ABC], sd, arrow, _BC), _mv(M[_ABK], s, arrow, _BK)
     for i in range(m):
         rhs_s[i] = rhs_s[i] - Csd[i] - Ks[i]
     for i in range(slack.shape[0]):
@@ -84,13 +83,13 @@ def _acc_free(st, M, par):
             if c != 0.0:
                 _row_sub(rhs_s, c, i, B, Bp, Bj, Bv)
     rhs_p = _pantograph_load(pf, pc, yd, pk, y)
-    sdd_new = banded_solve(fac_M, rhs_s)
+    sdd_new = _mass_solve(fac_M, rhs_s, arrow)
     ydd_new = _small_mv(invMp, rhs_p)
     return (t, 0.0, False, s, sd, sdd_new, y, yd, ydd_new, slack) + st[MONOLITHIC:]
 
 
 @inlined
-def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
+def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product, arrow):
     """One Newmark step in free flight (NewmarkSolver._step, general path with compatibility
     contact out of contact): structure and pantograph apart, slack droppers by Woodbury."""
     t, _, _, s, sd, sdd, y, yd, ydd, slack = st[:MONOLITHIC]
@@ -110,7 +109,7 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
     # (the inertia's coefficient first: a conditional expression inside the call would make
     # numba merge the arguments before it, M among them, over its two branches: a copy of M)
     a0_m = a0 * kap if hht else a0
-    fac, inv_p = _regular_or(h, dt, M, a0_m, a1)
+    fac, fbd, inv_p = _regular_or(h, dt, M, a0_m, a1, arrow)
     m = s.shape[0]
     hM_p, hC_p = _histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
     Chc_p = _small_mv(pc, hC_p)
@@ -121,16 +120,16 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
         # state's contact force is 0: no wire term), the structure's C s'_n in the C product
         sparse = M[_WIRE_ROWS].shape[0] == 0
         if c_product is None:  # C = alpha M + beta K (loop.py; integrator._hht_rayleigh)
-            hM_s, hC_s, base = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par)
+            hM_s, hC_s, base = _hht_rayleigh(s, sd, sdd, (a0, a1, a2, a3, a4, a5), M, par, arrow)
             r_p = _hht_forces(base, wgt, st, sd, W[12], sparse, e0_0, M, par)
         else:
             hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
             vC = np.empty(m)
             for i in range(m):
                 vC[i] = hC_s[i] + wgt * sd[i]
-            r_s = _band_mv(M[_ABK], s)
+            r_s = _mv(M[_ABK], s, arrow, _BK)
             r_p = _hht_forces(r_s, 1.0, st, sd, W[12], sparse, e0_0, M, par)
-            MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], vC)
+            MhM, ChC = _mv(M[_ABM], hM_s, arrow, _BM), _mv(M[_ABC], vC, arrow, _BC)
             base = np.empty(m)
             for i in range(m):
                 base[i] = kap * MhM[i] + (ChC[i] + wgt * r_s[i])
@@ -138,7 +137,7 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
             rhs_p[i] = pf[i] + kap * (pm[i] * hM_p[i]) + (Chc_p[i] + wgt * r_p[i])
     else:
         hM_s, hC_s = _histories(s, sd, sdd, a0, a1, a2, a3, a4, a5)
-        MhM, ChC = _band_mv(M[_ABM], hM_s), _band_mv(M[_ABC], hC_s)
+        MhM, ChC = _mv(M[_ABM], hM_s, arrow, _BM), _mv(M[_ABC], hC_s, arrow, _BC)
         base = np.empty(m)
         for i in range(m):
             base[i] = MhM[i] + ChC[i]
@@ -160,10 +159,10 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product):
         _slack_preload(R, slack, kslack, e0, B, Bp, Bj, Bv)
         for i in range(m):
             R[i] += base[i]
-        Q_s = banded_solve(fac, R)
+        Q_s = _solve(fac, R, arrow, fbd)
         if _any(slack):
             Z, Wt, S, S_inv = _slack_system(
-                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc
+                slack, h == dt, fac, B, kslack, ckey, cn, Zc, Wtc, Sc, Sinvc, arrow, fbd
             )
             u = _small_mv(S_inv, _wt_times(slack, kslack, Wt, Q_s, B, Bp, Bj, Bv))
             corr = _rows_t_dot(Z, u)

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _band_mv2, _small_inv, _small_mv, banded_cholesky_of_sum
+from .band import _small_inv, _small_mv, banded_cholesky_of_sum
+from .bordered import _BC, _BK, _BM, _FBREG, _mv2, bordered_factor
 from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (
@@ -88,11 +89,15 @@ def _pantograph_load(pf, pc, yd, pk, y):
 
 
 @kernel
-def _regular_or(h, dt, M, a0, a1):
+def _regular_or(h, dt, M, a0, a1, arrow):
     """The factorised base K + a0 M + a1 C and the pantograph block's inverse: kept for the
-    regular step, made afresh for the pieces (NewmarkSolver._base)."""
+    regular step, made afresh for the pieces (NewmarkSolver._base). Returns (fac, fbd, inv):
+    ``fbd`` None for a banded structure (``arrow`` None), the factor's border for a
+    bordered-diagonal one (:mod:`.bordered`)."""
     if h == dt:
-        return M[_FAC_REG], M[_INVP_REG]
+        if arrow is None:
+            return M[_FAC_REG], None, M[_INVP_REG]
+        return M[_FAC_REG], arrow[_FBREG], M[_INVP_REG]
     # K + a0 M + a1 C (summed inside the factorisation) and pk + a0 diag(pm) + a1 pc,
     # elementwise as numpy would (loops: a 2-D array expression compiles to several times
     # the code)
@@ -102,12 +107,17 @@ def _regular_or(h, dt, M, a0, a1):
     for i in range(n_p):
         for j in range(n_p):
             A_p[i, j] = pk[i, j] + a0 * (pm[i] if i == j else 0.0) + a1 * pc[i, j]
-    fac = banded_cholesky_of_sum(M[_ABK], M[_ABM], M[_ABC], a0, a1)
-    return fac, _small_inv(A_p)
+    if arrow is None:
+        fac = banded_cholesky_of_sum(M[_ABK], M[_ABM], M[_ABC], a0, a1)
+        return fac, None, _small_inv(A_p)
+    fac, fbd = bordered_factor(
+        M[_ABK], M[_ABM], M[_ABC], arrow[_BK], arrow[_BM], arrow[_BC], a0, a1
+    )
+    return fac, fbd, _small_inv(A_p)
 
 
 @kernel
-def _hht_rayleigh(s, sd, sdd, a, M, par):
+def _hht_rayleigh(s, sd, sdd, a, M, par, arrow):
     """Newmark's histories and HHT's structure load where C = alpha M + beta K, in one pass:
     hM = a0 s + a2 s' + a3 s'', hC = a1 s + a4 s' + a5 s'' and the load kap M hM + C vC +
     w K s (vC = hC + w s', the C s'_n of r_n folded in) as M (kap hM + alpha vC) + K (beta vC
@@ -115,7 +125,8 @@ def _hht_rayleigh(s, sd, sdd, a, M, par):
     makes a product's cost: ~29 us each on the main job's line), summed block by block
     (:func:`~.band._band_mv2`); the same sum in another order than C's own product
     (round-off). ``a`` = (a0, a1, a2, a3, a4, a5) (:func:`_coefficients`); kap, w: HHT-alpha's
-    weights, alpha, beta: par[_RA], par[_RB] (Structure.rayleigh). Returns (hM, hC, load)."""
+    weights, alpha, beta: par[_RA], par[_RB] (Structure.rayleigh); ``arrow``: the structure's
+    borders or None (:mod:`.bordered`). Returns (hM, hC, load)."""
     a0, a1, a2, a3, a4, a5 = a
     kap, wgt, ra, rb = par[_KAP], par[_WGT], par[_RA], par[_RB]
     m = s.shape[0]
@@ -129,7 +140,7 @@ def _hht_rayleigh(s, sd, sdd, a, M, par):
         hM_s[i], hC_s[i] = hm, hc
         X[i] = kap * hm + ra * vc
         Y[i] = rb * vc + wgt * si
-    return hM_s, hC_s, _band_mv2(M[_ABM], X, M[_ABK], Y)
+    return hM_s, hC_s, _mv2(M[_ABM], X, M[_ABK], Y, arrow)
 
 
 @kernel

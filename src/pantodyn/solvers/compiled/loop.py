@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .band import _copy, _count, _is_finite, _rows_times, _search_left, _search_right
+from .bordered import _FBM
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
 from .integrator import _axpy
@@ -47,7 +48,7 @@ from .wire import _local_solve, _reader_dot, _wire_at
 
 
 @inlined
-def _impact(st, element, M, W, par):
+def _impact(st, element, M, W, par, arrow):
     """Contact regained: inelastic impact of head on wire, then in contact (Solver.impact;
     _acc_contact sets the force and the flag, which it does not read: the state's own are
     passed, a variable, not the constant True)."""
@@ -61,7 +62,7 @@ def _impact(st, element, M, W, par):
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
     zd = v * wval[1] + v * _reader_dot(n1, s, rows, sparse) + _reader_dot(n, sd, rows, sparse)
     Minv_n = _local_solve(
-        M[_FAC_M], n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS]
+        M[_FAC_M], n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS], arrow, _FBM
     )
     P = max(yd[0] - zd, 0.0) / (share / pm[0] + _reader_dot(n, Minv_n, rows, sparse))
     fst[_IMPULSE] += P
@@ -69,7 +70,7 @@ def _impact(st, element, M, W, par):
     yd_new = yd.copy()
     yd_new[0] -= share * P / pm[0]
     new = (t, force, contact, s, sd_new, sdd, y, yd_new, ydd, slack) + st[MONOLITHIC:]
-    return _acc_contact(new, element, M, W, par)
+    return _acc_contact(new, element, M, W, par, arrow)
 
 
 @kernel
@@ -137,6 +138,7 @@ def run_chunk(
     rec_i,
     newmark,
     c_product,
+    arrow,
 ):
     """Steps k0..k1-1 (1-based, as Solver.run) with the run's checks; step k recorded at k
     (rec_j, rec_i: the impulse total and the force integral [N s] so far, as
@@ -187,9 +189,9 @@ def run_chunk(
                     # contact lost: the head flies free from here (Solver.release;
                     # _acc_free sets the force and the flag, which it does not read)
                     cnt[_LOSSES] += 1
-                    st = _acc_free(st, M, par)
+                    st = _acc_free(st, M, par, arrow)
                 elif kind == _REGAIN:
-                    st = _impact(st, e, M, W, par)
+                    st = _impact(st, e, M, W, par, arrow)
                 if kind == _LOSS or kind == _REGAIN:
                     events += 1
                     kind = _TRIAL
@@ -208,9 +210,11 @@ def run_chunk(
                 # monolithic state: nothing; compiled.state)
                 drive, mess = messenger_predict(st, hp, M, par, ipar)
                 if contact:
-                    new = _step_contact(st, hp, e, drive, M, W, par, ipar, newmark, c_product)
+                    new = _step_contact(
+                        st, hp, e, drive, M, W, par, ipar, newmark, c_product, arrow
+                    )
                 else:
-                    new = _step_free(st, hp, drive, M, W, par, ipar, newmark, c_product)
+                    new = _step_free(st, hp, drive, M, W, par, ipar, newmark, c_product, arrow)
                 new = new + messenger_correct(new[3], new[4], new[9], mess, drive[0], M, par)
                 if kind == _LAST:
                     _piece(fst, st[0], st[1], new[0], new[1])
@@ -248,12 +252,12 @@ def run_chunk(
             if on_node[j]:
                 cnt[_NODES] += 1
                 if st[2]:
-                    st = _acc_contact(st, e + 1, M, W, par)
+                    st = _acc_contact(st, e + 1, M, W, par, arrow)
                 else:
-                    st = _acc_free(st, M, par)
+                    st = _acc_free(st, M, par, arrow)
                 if st[2] and st[1] < 0.0:
                     cnt[_LOSSES] += 1  # contact lost (Solver.release)
-                    st = _acc_free(st, M, par)
+                    st = _acc_free(st, M, par, arrow)
             ta = tb
         cnt[_STEPS] += 1
         cnt[_MAXSLACK] = max(cnt[_MAXSLACK], _count(st[9]))

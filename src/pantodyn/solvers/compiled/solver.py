@@ -12,11 +12,15 @@ from ...fem.assembly import DOF_PER_NODE, WIRE_OFFSET
 from ...linalg.banded import common_band
 from ..base import SimulationError, State
 from ..newmark import NewmarkSolver
+from ..structure import basis_rows
 from .band import banded_cholesky
+from .bordered import bordered_factor
 from .fpenv import flushed_subnormals
 from .layout import (
     _DRIFT,
     _ERR,
+    _FAC_M,
+    _FAC_REG,
     _FINT,
     _IMPULSE,
     _UNIT_SLOTS,
@@ -57,6 +61,8 @@ def supported(structure, contact) -> bool:
     :func:`~pantodyn.linalg.banded.common_band`)."""
     if getattr(contact, "imposition", None) != "lagrange":
         return False
+    if structure.kind == "modal" and structure.bordered is not None:
+        return True  # the Craig-Bampton coordinates (bordered-diagonal: compiled.bordered)
     if structure.kind == "modal":
         return all(diagonal(A) is not None for A in (structure.M, structure.C, structure.K))
     if structure.kind == "fe":
@@ -116,6 +122,8 @@ class FastNewmarkSolver(NewmarkSolver):
         fe = st.kind == "fe"
         if fe:
             band = tuple(f(a) for a in self._band)
+        elif st.bordered is not None:
+            band = tuple(f(d[None, :]) for d in st.bordered[0])
         else:
             band = tuple(f(diagonal(A)[None, :]) for A in (st.K, st.M, st.C))
         dofs = self._wire_dofs()
@@ -127,15 +135,30 @@ class FastNewmarkSolver(NewmarkSolver):
             # their basis rows (zero where not free)
             wire_rows = np.zeros((len(dofs), 2, m))
             ok = idx >= 0
-            wire_rows[ok] = st.basis[idx[ok]]
+            wire_rows[ok] = basis_rows(st.basis, idx[ok])
             wire_idx = np.zeros((0, 2), dtype=np.int64)
-        return self._pack(
+        model = self._pack(
             band,
             wire_rows,
             wire_idx,
             _dense_or_csr(self._B, m, dense_rows=True),
             _dense_or_csr(st.support_rows, m),
         )
+        self._arrow = None
+        if st.bordered is not None:
+            # the factors of M and of the regular step's matrix, bordered (compiled.bordered)
+            abK, abM, abC = band
+            bdK, bdM, bdC = st.bordered[1]
+            a0, a1, *_ = self._coefficients(self.dt)
+            if self.hht:
+                a0 = a0 * self._kappa
+            fac_M, fbd_M = bordered_factor(abM, abM, abM, bdM, bdM, bdM, 0.0, 0.0)
+            fac, fbd = bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1)
+            model = list(model)
+            model[_FAC_M], model[_FAC_REG] = fac_M, fac
+            model = tuple(model)
+            self._arrow = (bdK, bdM, bdC, fbd_M, fbd)
+        return model
 
     def _wire_dofs(self) -> np.ndarray:
         """The contact wire's displacement and slope DOFs per node (n_nodes, 2), global."""
@@ -231,6 +254,7 @@ class FastNewmarkSolver(NewmarkSolver):
         rest += (
             None if self.hht else np.int64(1),
             None if self._rayleigh_c is not None else np.int64(1),
+            getattr(self, "_arrow", None),
         )
         last = 0
         k = 1
@@ -280,7 +304,7 @@ class FastNewmarkSolver(NewmarkSolver):
         Rayleigh damping): the HHT-alpha steps then form C x from the M and K products they
         take anyway, two band products instead of three; None: C's own product."""
         st = self.structure
-        return st.rayleigh if st.kind == "fe" else None
+        return st.rayleigh if st.kind == "fe" or st.bordered is not None else None
 
     @staticmethod
     def _state_tuple(state: State) -> tuple:

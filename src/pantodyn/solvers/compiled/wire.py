@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .band import _copy, _dot, _search_right, banded_solve
+from .bordered import _bordered_solve
 from .jit import inlined, kernel
 from .layout import _NODE_X, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
 
@@ -59,7 +60,7 @@ def _taken(used, k, slot):
 
 
 @kernel
-def _local_solve(fac, wk, rows, ukey, ucol, unext):
+def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which):
     """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
 
     Modal: n is dense, the solve elementwise. FE: n is nonzero only at the element's free
@@ -68,10 +69,13 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext):
     ``_BlockSolve.local`` does: ``ukey`` their DOFs, ``ucol`` them, ``unext[0]`` the next slot
     to replace; one cache per factorisation (W[13..15][_UNITS_STEP] for the regular step's,
     [_UNITS_MASS] for the mass matrix'), whose factorisation must stay the same for its
-    lifetime.
+    lifetime. A bordered-diagonal structure (modal, ``arrow`` its borders, :mod:`.bordered`):
+    the solve with the factor's border ``arrow[which]``.
     """
     if fac.shape[1] == 2:
-        return banded_solve(fac, wk)
+        if arrow is None:
+            return banded_solve(fac, wk)
+        return _bordered_solve(fac, arrow[which], wk)
     m = wk.shape[0]
     slots = ukey.shape[0]
     # the columns of the element's DOFs, in their order (a missing one made in the slot
