@@ -49,7 +49,10 @@ def worker(spec: dict) -> dict:
     # the same solver and integrator on a short, coarse line: compiles the loop (if its cache is
     # cold) without the figures paying for it
     coarse = ["mesh.element_length=0.5", "simulation.time_step=2.5e-4"]
-    coarse += ["modal.basis=global", "modal.max_freq=100"]
+    if "modal.coordinates=craig-bampton" in over:  # (the component basis' own coordinates)
+        coarse += ["modal.component_max_freq=100"]
+    else:
+        coarse += ["modal.basis=global", "modal.max_freq=100"]
     warm = pantodyn.load_config(
         spec["preset"], [*over, "line.spans=2", "analysis.spans=[1]", *coarse]
     )

@@ -18,6 +18,9 @@ from ..linalg.lowrank import LowRank
 #: how many unit-vector solutions a factorisation keeps: the head runs forward along the line,
 #: so only the DOFs of the last few elements are asked for again
 _UNIT_CACHE_SIZE = 64
+#: a reader touching more entries than this (the FE reader touches an element's four DOFs) is
+#: solved directly, not combined from unit-vector solutions
+_UNITS_PER_READER = 8
 
 
 class BlockSolve:
@@ -66,7 +69,8 @@ class BlockSolve:
 
     def local(self, rows: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """A_s^{-1} b for b with entries ``weights`` at ``rows`` (a contact-wire reader)."""
-        if not self._units_pay:
+        # (a dense reader, e.g. the Craig-Bampton coordinates' sparse matrices: one solve)
+        if not self._units_pay or len(rows) > _UNITS_PER_READER:
             b = np.zeros(self.ns)
             b[rows] = weights
             return self.solve_s(b)

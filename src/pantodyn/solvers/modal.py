@@ -28,11 +28,12 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .. import cache
 from ..cache import content_key
-from ..fem.components import component_basis
+from ..fem.components import CraigBampton, Partition, component_basis, craig_bampton
 from ..fem.model import Catenary
 from ..fem.modes import compute_modes
 from ..linalg.banded import structure_solver
@@ -279,6 +280,85 @@ def modal_basis(
         basis, omega = cb.vectors, cb.omega
     cache.store("modal-basis", key, basis=basis, omega=omega)
     return basis, omega
+
+
+#: added to the key of a Craig-Bampton system (modal.coordinates = 'craig-bampton'): change
+#: it with pantodyn.fem.components.craig_bampton
+CRAIG_BAMPTON_VERSION = "craig-bampton/1"
+
+
+def craig_bampton_system(
+    cat: Catenary, component_max_freq: float, correction: str = "none", window=None, info=None
+) -> CraigBampton:
+    """The component basis' Craig-Bampton system (:func:`pantodyn.fem.components.craig_bampton`),
+    cached on disk like :func:`modal_basis` (its own key: the same inputs and settings plus
+    :data:`CRAIG_BAMPTON_VERSION`), so that a sweep's cases on one line build it once. ``info``
+    gets ``"from_cache"``."""
+    M, K = cat.free_matrices()
+    win = None if window is None else tuple(float(w) for w in window)
+    key = content_key(
+        BASIS_VERSION,
+        __version__,
+        M,
+        K,
+        cat.B_droppers,
+        np.asarray(cat.free),
+        cat.mesh.x,
+        int(cat.n_dof),
+        str(correction),
+        win,
+        CRAIG_BAMPTON_VERSION,
+        float(component_max_freq),
+    )
+    hit = cache.load("craig-bampton", key)
+    if hit is not None and hit["T_shape"][0] == len(cat.free):
+        if info is not None:
+            info["from_cache"] = True
+        T = sp.csc_matrix((hit["T_data"], hit["T_indices"], hit["T_indptr"]), tuple(hit["T_shape"]))
+        cuts = np.cumsum(hit["component_sizes"])[:-1]
+        part = Partition(interface=hit["interface"], components=np.split(hit["components"], cuts))
+        return CraigBampton(
+            T=T,
+            lam=hit["lam"],
+            M_qb=hit["M_qb"],
+            K_qb=hit["K_qb"],
+            M_bb=hit["M_bb"],
+            K_bb=hit["K_bb"],
+            offsets=hit["offsets"],
+            border=hit["border"],
+            partition=part,
+            groups=hit["groups"],
+            n_modes=hit["n_modes"],
+            n_corrections=hit["n_corrections"],
+            n_eigensolves=0,
+            info={"from_cache": True},
+        )
+    if info is not None:
+        info["from_cache"] = False
+    cb = craig_bampton(cat, component_max_freq, correction, window)
+    T = cb.T.tocsc()
+    cache.store(
+        "craig-bampton",
+        key,
+        T_data=T.data,
+        T_indices=T.indices,
+        T_indptr=T.indptr,
+        T_shape=np.array(T.shape),
+        interface=cb.partition.interface,
+        components=np.concatenate(cb.partition.components),
+        component_sizes=np.array([len(c) for c in cb.partition.components]),
+        lam=cb.lam,
+        M_qb=cb.M_qb,
+        K_qb=cb.K_qb,
+        M_bb=cb.M_bb,
+        K_bb=cb.K_bb,
+        offsets=cb.offsets,
+        border=cb.border,
+        groups=cb.groups,
+        n_modes=cb.n_modes,
+        n_corrections=cb.n_corrections,
+    )
+    return cb
 
 
 def _compute_modal_basis(cat: Catenary, max_freq: float, correction: str, window):

@@ -184,17 +184,18 @@ def make_solver(
 def _craig_bampton_newmark(cfg, cat, pan, contact, window, integrator, common):
     """``modal-newmark`` in the component basis' own Craig-Bampton coordinates
     (``modal.coordinates = 'craig-bampton'``: no reduced eigen-solve)."""
-    from ..fem.components import craig_bampton
+    from .modal import craig_bampton_system
     from .structure import craig_bampton_structure
 
     mc = cfg.modal
-    cb = craig_bampton(cat, mc.component_max_freq, mc.correction, window)
+    info: dict = {}
+    cb = craig_bampton_system(cat, mc.component_max_freq, mc.correction, window, info)
     st = craig_bampton_structure(cat, cb, cfg.damping)
     engine, refusal = _newmark_engine(cfg, st, contact)
     solver = engine(st, pan, contact, **integrator, **common)
     solver.compiled_refusal = refusal
     solver.basis_size = st.n
-    solver.basis_from_cache = False
+    solver.basis_from_cache = info["from_cache"]
     return solver
 
 

@@ -62,7 +62,7 @@ class Structure:
         else None: a solver may then form C x as alpha M x + beta K x
     bordered : the compiled loop's form of bordered-diagonal M, C, K (the Craig-Bampton
         coordinates, :func:`craig_bampton_structure`): ``(diagonals (3, n) of K, M, C, borders
-        of K, M, C)``, each border ``(E (nq, w), start (nq,), F (nb, nb))``
+        of K, M, C)``, each border ``(Et (w, nq), spans (n_spans, 3), F (nb, nb))``
         (:mod:`pantodyn.solvers.compiled.bordered`); None otherwise
     """
 
@@ -337,19 +337,23 @@ def craig_bampton_structure(cat: Catenary, cb, damping: Damping) -> Structure:
         )
     nq, nb = cb.nq, cb.nb
     n = nq + nb
-    # each q row's border strip: w columns from start (the span's interface DOFs)
+    # each span's border block: its rows lo..hi-1, w columns from s0 (its masts' DOFs)
     widths = cb.border[:, 1] - cb.border[:, 0]
-    w = max(int(widths.max(initial=0)), 1)
-    w = min(w, nb)
-    start = np.zeros(nq, dtype=np.int64)
-    for c, (lo, hi) in enumerate(zip(cb.offsets[:-1], cb.offsets[1:], strict=True)):
-        start[lo:hi] = min(int(cb.border[c, 0]), nb - w)
+    w = min(max(int(widths.max(initial=0)), 1), nb)
+    spans = np.array(
+        [
+            (lo, hi, min(int(cb.border[c, 0]), nb - w))
+            for c, (lo, hi) in enumerate(zip(cb.offsets[:-1], cb.offsets[1:], strict=True))
+        ],
+        dtype=np.int64,
+    ).reshape(-1, 3)
+    start = np.repeat(spans[:, 2], spans[:, 1] - spans[:, 0])
     cols = start[:, None] + np.arange(w)[None, :]  # (nq, w)
     rows_q = np.arange(nq)[:, None]
 
     def strip(A_qb):
-        E = np.ascontiguousarray(A_qb[rows_q, cols])
-        # nothing outside the strips (the partition's: a span touches its masts only)
+        E = A_qb[rows_q, cols]
+        # nothing outside the blocks (the partition's: a span touches its masts only)
         outside = np.abs(A_qb).sum() - np.abs(E).sum()
         if outside > 1e-12 * max(np.abs(A_qb).sum(), 1e-300):
             raise ValueError("the Craig-Bampton coupling reaches beyond a span's own masts")
@@ -381,7 +385,10 @@ def craig_bampton_structure(cat: Catenary, cb, damping: Damping) -> Structure:
     rows = _free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes))
     bordered = (
         np.stack([forms[k][0] for k in ("K", "M", "C")]),
-        tuple((np.ascontiguousarray(forms[k][1]), start, forms[k][2]) for k in ("K", "M", "C")),
+        tuple(
+            (np.ascontiguousarray(forms[k][1].T), spans, np.ascontiguousarray(forms[k][2]))
+            for k in ("K", "M", "C")
+        ),
     )
     return Structure(
         kind="modal",

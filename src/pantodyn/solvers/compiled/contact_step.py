@@ -295,7 +295,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product, ar
             lam = (d1 - cx0) / cx1
             for i in range(m):
                 Q_s[i] = x0_s[i] + lam * x1_s[i]
-        new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv)
+        new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv, arrow)
         if _equal(new_slack, slack):
             settled = True
             break

@@ -20,7 +20,7 @@ from .band import (
     _scaled_dot,
     _small_inv,
 )
-from .bordered import _solve
+from .bordered import _ROWSB, _solve, _span_rows_times
 from .jit import inlined, kernel
 
 
@@ -101,11 +101,14 @@ def _slack_system(
 
 
 @kernel
-def _dropper_slack(s, e0, B, Bp, Bj, Bv):
+def _dropper_slack(s, e0, B, Bp, Bj, Bv, arrow):
     """Dropper i slack: static elongation + (B s)_i < 0 (Solver.dropper_slack); modal, a dense
     product (n_droppers, m) by m, the largest single cost of a step; FE, sparse (B's
-    CSR form ``Bp, Bj, Bv``)."""
-    return (e0 + _rows_times(B, Bp, Bj, Bv, s)) < 0.0
+    CSR form ``Bp, Bj, Bv``); the Craig-Bampton coordinates (``arrow`` not None), by span
+    (:func:`~.bordered._span_rows_times`)."""
+    if arrow is None:
+        return (e0 + _rows_times(B, Bp, Bj, Bv, s)) < 0.0
+    return (e0 + _span_rows_times(arrow[_ROWSB], s)) < 0.0
 
 
 @inlined

@@ -168,7 +168,7 @@ def _step_free(st, h, drive, M, W, par, ipar, newmark, c_product, arrow):
             corr = _rows_t_dot(Z, u)
             for i in range(m):
                 Q_s[i] -= corr[i]
-        new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv)
+        new_slack = _dropper_slack(Q_s, e0, B, Bp, Bj, Bv, arrow)
         if _equal(new_slack, slack):
             settled = True
             break

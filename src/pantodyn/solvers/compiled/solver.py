@@ -92,6 +92,32 @@ def _dense_or_csr(A, m: int, dense_rows: bool = False):
     return (np.ascontiguousarray(A, dtype=float), empty, empty.copy(), np.zeros(0))
 
 
+def span_rows(B, spans: np.ndarray) -> tuple:
+    """A row operator (k, nq + nb) whose rows each read one span's coordinates and the
+    interface (the dropper rows in the Craig-Bampton coordinates) in the form of
+    :func:`~.bordered._span_rows_times`; ``spans`` (n_spans, 3) the coordinates' spans
+    (lo, hi, s0)."""
+    B = sp.csr_matrix(B)
+    k = B.shape[0]
+    nq = int(spans[-1, 1]) if len(spans) else 0
+    L = int((spans[:, 1] - spans[:, 0]).max(initial=1))
+    w = B.shape[1] - nq
+    Rq, Rb = np.zeros((k, L)), np.zeros((k, w))
+    where = np.zeros((k, 3), dtype=np.int64)
+    dense_b = B[:, nq:].toarray()
+    for i in range(k):
+        cols = B.indices[B.indptr[i] : B.indptr[i + 1]]
+        qcols = cols[cols < nq]
+        c = int(np.searchsorted(spans[:, 1], qcols.min(), side="right")) if len(qcols) else 0
+        lo, hi = int(spans[c, 0]), int(spans[c, 1])
+        if len(qcols) and (qcols.min() < lo or qcols.max() >= hi):
+            raise ValueError("a dropper row reads coordinates of more than one span")
+        Rq[i, : hi - lo] = B[i, lo:hi].toarray().ravel()
+        where[i] = lo, hi, nq
+    Rb[:] = dense_b
+    return (Rq, where, Rb)
+
+
 class FastNewmarkSolver(NewmarkSolver):
     """:class:`NewmarkSolver` with its time loop compiled, on a diagonal modal structure
     (``modal-newmark``) or on the FE structure (``direct-newmark``).
@@ -157,7 +183,7 @@ class FastNewmarkSolver(NewmarkSolver):
             model = list(model)
             model[_FAC_M], model[_FAC_REG] = fac_M, fac
             model = tuple(model)
-            self._arrow = (bdK, bdM, bdC, fbd_M, fbd)
+            self._arrow = (bdK, bdM, bdC, fbd_M, fbd, span_rows(self._B, st.bordered[1][0][1]))
         return model
 
     def _wire_dofs(self) -> np.ndarray:
