@@ -14,6 +14,7 @@ bordered-diagonal algebra (pantodyn.solvers.compiled.bordered).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -40,9 +41,9 @@ CASE = [
 #: [criterion tolerances] the two coordinates' runs may differ by what each path drops as
 #: round-off: the component basis' W^T K W off-diagonal (accepted below 1e-10 of its
 #: diagonal, solvers.structure) and here M_qq - I, K_qq - diag(lam) (~1e-13, below), carried
-#: through 8000 steps of a chaotic-looking but well-conditioned contact history. Measured
-#: 1.4e-4 (Fm-3sigma; the loss of contact identical); 1e-3 of a tolerance is far below
-#: anything the criterion can see and 7x the measurement.
+#: through 8000 steps of contact history. Measured 1.2e-5 (Fm-3sigma; sigma 6.6e-6; the loss
+#: of contact identical); 1e-3 of a tolerance is far below anything the criterion can see
+#: and ~80x the measurement.
 SAME_SUBSPACE = 1e-3
 
 #: [relative] compiled against Python loop in the same coordinates: the same operations but
@@ -50,6 +51,22 @@ SAME_SUBSPACE = 1e-3
 #: relative; the contact force's statistics, accumulated over the run, measured to agree to
 #: 1e-9 in the main suite's compiled-modal test (test_fastmodal); here the same bound
 LOOPS_RTOL = 1e-7
+
+
+@numba.njit
+def _mv_called(ab, bd, x):
+    """:func:`bordered._bordered_mv` (a kernel without a Python wrapper) called from numba."""
+    return bordered._bordered_mv(ab, bd, x)
+
+
+@numba.njit
+def _solve_called(fac, fbd, b):
+    return bordered._bordered_solve(fac, fbd, b)
+
+
+@numba.njit
+def _rows_called(rows, x):
+    return bordered._span_rows_times(rows, x)
 
 
 def _spans(rng, sizes, nb, w):
@@ -92,13 +109,13 @@ def test_bordered_product_factor_and_solve_are_the_dense_ones():
     M2, abM, bdM = _bordered(rng, spans, nb, w)
     C2, abC, bdC = _bordered(rng, spans, nb, w)
     x = rng.normal(size=nq + nb)
-    y = bordered._bordered_mv(abK, bdK, x)
+    y = _mv_called(abK, bdK, x)
     bound = (w + nb) * EPS * (np.abs(K) @ np.abs(x))
     assert np.all(np.abs(y - K @ x) <= bound)
     a0, a1 = 2.5, 0.3
     S = K + a0 * M2 + a1 * C2
     fac, fbd = bordered.bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1)
-    sol = bordered._bordered_solve(fac, fbd, x)
+    sol = _solve_called(fac, fbd, x)
     ref = np.linalg.solve(S, x)
     n = nq + nb
     assert np.max(np.abs(sol - ref)) <= 10 * n * EPS * np.linalg.cond(S) * np.max(np.abs(ref))
@@ -123,6 +140,13 @@ def test_structure_is_the_projection_of_the_line(three_spans):
     for A, ref in ((st.M, T.T @ Mf @ T), (st.K, T.T @ Kf @ T)):
         diff = abs(sp.csr_matrix(A) - ref).max()
         assert diff <= 1e-11 * abs(ref).max(), diff
+    # the dropper rows by span (the compiled loop's slack test) are the rows of B T
+    from pantodyn.solvers.compiled.solver import span_rows
+
+    x = np.random.default_rng(1).normal(size=st.n)
+    rows = span_rows(st.B, st.bordered[1][0][1])
+    ref = st.B @ x
+    assert np.max(np.abs(_rows_called(rows, x) - ref)) <= 1e-12 * np.max(np.abs(st.B) @ np.abs(x))
     # Rayleigh damping keeps the form: C = alpha M + beta K
     a, b = cfg.damping.alpha, cfg.damping.beta
     assert abs(st.C - (a * st.M + b * st.K)).max() <= 4 * EPS * abs(st.C).max()

@@ -15,6 +15,12 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 
+def bandwidth(A: sp.spmatrix) -> int:
+    """The upper half-bandwidth u of a sparse matrix: A[i, j] = 0 for j - i > u."""
+    A = sp.coo_matrix(A)
+    return int(np.maximum(A.col - A.row, 0).max()) if A.nnz else 0
+
+
 def banded_upper(A: sp.spmatrix):
     """Upper band storage (for scipy.linalg.cholesky_banded) of a symmetric sparse matrix."""
     A = sp.triu(A, format="coo")
@@ -34,7 +40,8 @@ def structure_solver(A):
         return lambda b: b * (inv if np.ndim(b) == 1 else inv[:, None])
     if sp.issparse(A):
         A = sp.csr_matrix(A)
-        if abs(A - A.T).max() <= 1e-12 * abs(A).max():
+        # (a wide band, e.g. the Craig-Bampton coordinates' border, is not even formed)
+        if bandwidth(A) < 64 and abs(A - A.T).max() <= 1e-12 * abs(A).max():
             ab = banded_upper(A)
             if ab.shape[0] <= 64:
                 try:
@@ -57,6 +64,8 @@ def common_band(K, M, C):
     narrow-banded (the FE matrices); else None."""
     mats = (K, M, C)
     if not all(sp.issparse(A) for A in mats):
+        return None
+    if any(bandwidth(A) > 63 for A in mats):  # (the band form below would be > 64 rows)
         return None
     for A in mats:
         A = sp.csr_matrix(A)

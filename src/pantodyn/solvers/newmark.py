@@ -92,7 +92,8 @@ class NewmarkSolver(LagrangeCompatibility, Solver):
         st = self.structure
         self._M_s_solve = BlockSolve(st.M, np.zeros((0, 0)))
         # (a bordered-diagonal structure is not banded: its band would be the whole width)
-        self._band = None if st.bordered is not None else common_band(st.K, st.M, st.C)
+        bordered = getattr(st, "bordered", None) is not None
+        self._band = None if bordered else common_band(st.K, st.M, st.C)
         #: the diagonals of M, C, K when all three are diagonal (a modal basis), else None
         self._diagonals = common_diagonal(st.K, st.M, st.C)
         self._all_dofs = np.arange(self.pan.n)

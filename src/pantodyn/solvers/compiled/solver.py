@@ -61,7 +61,7 @@ def supported(structure, contact) -> bool:
     :func:`~pantodyn.linalg.banded.common_band`)."""
     if getattr(contact, "imposition", None) != "lagrange":
         return False
-    if structure.kind == "modal" and structure.bordered is not None:
+    if structure.kind == "modal" and getattr(structure, "bordered", None) is not None:
         return True  # the Craig-Bampton coordinates (bordered-diagonal: compiled.bordered)
     if structure.kind == "modal":
         return all(diagonal(A) is not None for A in (structure.M, structure.C, structure.K))
@@ -161,7 +161,12 @@ class FastNewmarkSolver(NewmarkSolver):
             # their basis rows (zero where not free)
             wire_rows = np.zeros((len(dofs), 2, m))
             ok = idx >= 0
-            wire_rows[ok] = basis_rows(st.basis, idx[ok])
+            if sp.issparse(st.basis):  # (written in place: the array is 2 x nodes x m)
+                flat = np.where(ok, idx, 0).ravel()
+                rows = sp.diags(ok.ravel().astype(float)) @ sp.csr_matrix(st.basis)[flat]
+                rows.toarray(out=wire_rows.reshape(-1, m))
+            else:
+                wire_rows[ok] = basis_rows(st.basis, idx[ok])
             wire_idx = np.zeros((0, 2), dtype=np.int64)
         model = self._pack(
             band,
