@@ -41,9 +41,9 @@ CASE = [
 #: [criterion tolerances] the two coordinates' runs may differ by what each path drops as
 #: round-off: the component basis' W^T K W off-diagonal (accepted below 1e-10 of its
 #: diagonal, solvers.structure) and here M_qq - I, K_qq - diag(lam) (~1e-13, below), carried
-#: through 8000 steps of contact history. Measured 1.2e-5 (Fm-3sigma; sigma 6.6e-6; the loss
-#: of contact identical); 1e-3 of a tolerance is far below anything the criterion can see
-#: and ~80x the measurement.
+#: through 8000 steps of contact history. Measured 1.2e-5 to 6e-5 (Fm-3sigma, in three
+#: versions of the kernels that sum in different orders; the loss of contact identical);
+#: 1e-3 of a tolerance is far below anything the criterion can see and 16x the largest.
 SAME_SUBSPACE = 1e-3
 
 #: [relative] compiled against Python loop in the same coordinates: the same operations but

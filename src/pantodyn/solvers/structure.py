@@ -313,6 +313,11 @@ def basis_rows(basis, idx: np.ndarray) -> np.ndarray:
     return rows.reshape(idx.shape + (basis.shape[1],))
 
 
+#: [-] K_qb (the coupling of the components' coordinates to the interface in K, zero but for
+#: round-off) is dropped where every entry is below this fraction of sqrt(lam_i K_bb,jj)
+K_QB_RTOL = 1e-10
+
+
 def craig_bampton_structure(cat: Catenary, cb, damping: Damping) -> Structure:
     """The line in the Craig-Bampton coordinates ``r = [q; u_b]`` of ``cb``
     (:class:`pantodyn.fem.components.CraigBampton`): u = T r, no reduced eigen-solve.
@@ -361,6 +366,14 @@ def craig_bampton_structure(cat: Catenary, cb, damping: Damping) -> Structure:
 
     a, b = float(damping.alpha), float(damping.beta)
     E_M, E_K = strip(cb.M_qb), strip(cb.K_qb)
+    # K_qb = Q^T (K_ii Psi + K_ib) is zero but for the round-off of the constraint modes'
+    # solve (1.5e-13 of sqrt(lam_i K_bb,jj) on the EN 50318 line): dropped, as the modal path
+    # drops its projection's off-diagonal round-off, so that K's border is empty and C's
+    # (alpha M's) and the step matrix' are multiples of M's
+    scale = np.sqrt(np.outer(np.abs(cb.lam), np.abs(np.diag(cb.K_bb))))[rows_q, cols]
+    k_qb_dropped = bool(np.all(np.abs(E_K) <= K_QB_RTOL * scale))
+    if k_qb_dropped:
+        E_K = np.zeros_like(E_K)
     F_M = np.ascontiguousarray(0.5 * (cb.M_bb + cb.M_bb.T))
     F_K = np.ascontiguousarray(0.5 * (cb.K_bb + cb.K_bb.T))
     d_M = np.concatenate([np.ones(nq), np.zeros(nb)])
@@ -383,12 +396,16 @@ def craig_bampton_structure(cat: Catenary, cb, damping: Damping) -> Structure:
     T = cb.T.tocsr()
     f = cat.free
     rows = _free_rows(cat, cat.mesh.dof("contact_wire", cat.mesh.support_nodes))
+
+    def border(key):
+        E = forms[key][1]
+        if key == "K" and k_qb_dropped or key == "C" and k_qb_dropped and a == 0.0:
+            E = np.zeros((nq, 0))  # (no border: the kernels skip it)
+        return (np.ascontiguousarray(E.T), spans, np.ascontiguousarray(forms[key][2]))
+
     bordered = (
         np.stack([forms[k][0] for k in ("K", "M", "C")]),
-        tuple(
-            (np.ascontiguousarray(forms[k][1].T), spans, np.ascontiguousarray(forms[k][2]))
-            for k in ("K", "M", "C")
-        ),
+        tuple(border(k) for k in ("K", "M", "C")),
     )
     return Structure(
         kind="modal",

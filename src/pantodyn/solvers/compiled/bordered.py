@@ -88,10 +88,11 @@ def bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1):
     the diagonal's :func:`~.band.banded_cholesky` form and (Gt, spans, L), Gt the sum's border
     and L the lower Cholesky factor of the interface's Schur complement. A non-positive pivot
     gives NaN (the solution is then non-finite, which the loop reports)."""
-    EK, spans, FK = bdK
-    EM, FM = bdM[0], bdM[2]
+    EK, FK = bdK[0], bdK[2]
+    EM, spans, FM = bdM
     EC, FC = bdC[0], bdC[2]
-    w, nq = EK.shape
+    # (M's border sets the width; K's and C's are the same width or empty: K_qb dropped)
+    w, nq = EM.shape
     nb = FK.shape[0]
     n = nq + nb
     fac = np.zeros((n, 2))
@@ -104,9 +105,15 @@ def bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1):
         d = abK[0, i] + a0 * abM[0, i] + a1 * abC[0, i]
         fac[i, 0] = np.sqrt(d) if d > 0.0 else np.nan
         fac[i, 1] = 1.0 / d
+    with_k, with_c = EK.shape[0] == w, EC.shape[0] == w
     for k in range(w):
         for i in range(nq):
-            G[k, i] = EK[k, i] + a0 * EM[k, i] + a1 * EC[k, i]
+            g = a0 * EM[k, i]
+            if with_k:
+                g += EK[k, i]
+            if with_c:
+                g += a1 * EC[k, i]
+            G[k, i] = g
     inv = fac[:nq, 1].copy()
     for c in range(spans.shape[0]):  # S -= G_c^T D_c^-1 G_c, span by span (symmetric)
         lo, hi, s0 = spans[c, 0], spans[c, 1], spans[c, 2]
