@@ -191,3 +191,27 @@ def test_bad_settings_are_refused_in_one_line(overrides, words):
     with pytest.raises(ValueError, match="craig-bampton") as info:
         pantodyn.load_config("en50318-2002", overrides)
     assert words in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "solver, overrides, words",
+    [
+        ("modal-rk4", [], "modal-newmark' only"),
+        ("modal-newmark", ["damping.kind=viscous"], "'rayleigh' damping"),
+        (
+            "modal-newmark",
+            ["line.spans=5", "analysis.spans=[3]", "train.pantograph_offsets=[0, 20]"],
+            "one pantograph only",
+        ),
+    ],
+)
+@pytest.mark.filterwarnings("ignore::pantodyn.simulation.ShortRunIn")  # a short line: said
+def test_what_the_coordinates_cannot_run_is_refused(solver, overrides, words):
+    """Refused in one line, before any basis is built."""
+    cfg = pantodyn.load_config(
+        "en50318-2002",
+        ["line.spans=2", "analysis.spans=[1]", "modal.coordinates=craig-bampton", *overrides],
+    )
+    with pytest.raises(ValueError, match="craig-bampton") as info:
+        simulate(cfg, solver=solver)
+    assert words in str(info.value)

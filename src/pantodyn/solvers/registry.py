@@ -188,6 +188,11 @@ def _craig_bampton_newmark(cfg, cat, pan, contact, window, integrator, common):
     from .structure import craig_bampton_structure
 
     mc = cfg.modal
+    if cfg.damping.kind != "rayleigh":  # (before the basis is built: craig_bampton_structure)
+        raise ValueError(
+            f"damping.kind = {cfg.damping.kind!r}: modal.coordinates = 'craig-bampton' needs "
+            "'rayleigh' damping (C = alpha M + beta K keeps the coordinates' bordered form)"
+        )
     info: dict = {}
     cb = craig_bampton_system(cat, mc.component_max_freq, mc.correction, window, info)
     st = craig_bampton_structure(cat, cb, cfg.damping)
@@ -241,6 +246,11 @@ def make_train_solver(
         st = fe_structure(cat, cfg.damping)
         solver = TrainNewmarkSolver(st, pans, contacts, **train, **integrator, **common)
     elif name in ("modal-rk4", "modal-newmark"):
+        if cfg.modal.coordinates == "craig-bampton":
+            raise ValueError(
+                "modal.coordinates = 'craig-bampton': one pantograph only (the train's solvers "
+                "take the orthonormal modal coordinates, modal.coordinates = 'modal')"
+            )
         info: dict = {}
         basis, omega = config_basis(cfg, cat, window, info)
         st = modal_structure(cat, basis, cfg.damping, omega=omega)
