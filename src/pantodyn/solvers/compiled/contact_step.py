@@ -127,7 +127,16 @@ def _acc_contact(st, element, M, W, par, arrow):
     rhs_p = _pantograph_load(pf, pc, yd, pk, y)
     x0_s = _mass_solve(fac_M, rhs_s, arrow)
     x1_s = _local_solve(
-        fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS], arrow, _FBM
+        fac_M,
+        n,
+        W[12],
+        W[13][_UNITS_MASS],
+        W[14][_UNITS_MASS],
+        W[15][_UNITS_MASS],
+        arrow,
+        _FBM,
+        M[_WIRE_ROWS],
+        W[3],
     )
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
@@ -236,7 +245,16 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product, ar
     _scatter_sub(rhs_s, load_rows, load_values)
     if h == dt:
         x1_s = _local_solve(
-            fac, n, W[12], W[13][_UNITS_STEP], W[14][_UNITS_STEP], W[15][_UNITS_STEP], arrow, _FBREG
+            fac,
+            n,
+            W[12],
+            W[13][_UNITS_STEP],
+            W[14][_UNITS_STEP],
+            W[15][_UNITS_STEP],
+            arrow,
+            _FBREG,
+            M[_WIRE_ROWS],
+            W[3],
         )
     else:
         x1_s = _solve(fac, n, arrow, fbd)
@@ -315,7 +333,16 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product, ar
         Qdd_p[i] = a0 * Q_p[i] - hM_p[i]
         Qd_p[i] = a1 * Q_p[i] - hC_p[i]
     Minv_n = _local_solve(
-        fac_M, n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS], arrow, _FBM
+        fac_M,
+        n,
+        W[12],
+        W[13][_UNITS_MASS],
+        W[14][_UNITS_MASS],
+        W[15][_UNITS_MASS],
+        arrow,
+        _FBM,
+        M[_WIRE_ROWS],
+        W[3],
     )
     drift = _project(
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse

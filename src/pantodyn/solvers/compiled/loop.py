@@ -62,7 +62,16 @@ def _impact(st, element, M, W, par, arrow):
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
     zd = v * wval[1] + v * _reader_dot(n1, s, rows, sparse) + _reader_dot(n, sd, rows, sparse)
     Minv_n = _local_solve(
-        M[_FAC_M], n, W[12], W[13][_UNITS_MASS], W[14][_UNITS_MASS], W[15][_UNITS_MASS], arrow, _FBM
+        M[_FAC_M],
+        n,
+        W[12],
+        W[13][_UNITS_MASS],
+        W[14][_UNITS_MASS],
+        W[15][_UNITS_MASS],
+        arrow,
+        _FBM,
+        M[_WIRE_ROWS],
+        W[3],
     )
     P = max(yd[0] - zd, 0.0) / (share / pm[0] + _reader_dot(n, Minv_n, rows, sparse))
     fst[_IMPULSE] += P

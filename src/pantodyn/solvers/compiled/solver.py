@@ -235,7 +235,7 @@ class FastNewmarkSolver(NewmarkSolver):
             np.zeros(len(COUNTER_NAMES), dtype=np.int64),  # counters
             np.zeros(4),  # max error, max drift, impulse, force integral
             np.zeros(3),  # wire cache key (x, element, valid)
-            np.zeros(3),  # zs, zs1, zs2
+            np.zeros(7),  # zs, zs1, zs2; modal: n's four weights (wire._wire_at)
             np.zeros((3, m)),  # n, n1, n2
             np.zeros(3),  # error code, t, y0
             np.zeros(n_d, dtype=np.bool_),  # slack system cache: its set
@@ -246,9 +246,16 @@ class FastNewmarkSolver(NewmarkSolver):
             np.zeros(n_d * n_d),
             np.full(4, -1, dtype=np.int64),  # FE: the wire's last free DOFs (-1: none)
             np.full((2, _UNIT_SLOTS), -1, dtype=np.int64),  # FE: unit solutions' DOFs
-            np.zeros((2, _UNIT_SLOTS, m if self.structure.kind == "fe" else 0)),  # and them
+            # and them (the Craig-Bampton coordinates: solutions of the wire's basis rows)
+            np.zeros((2, _UNIT_SLOTS, m if self._slots_kept() else 0)),
             np.zeros((2, 1), dtype=np.int64),  # the next slot to replace
         )
+
+    def _slots_kept(self) -> bool:
+        """Whether the wire's reader solves are combined from kept solutions (wire._local_solve):
+        the FE structure and the Craig-Bampton coordinates."""
+        st = self.structure
+        return st.kind == "fe" or getattr(st, "bordered", None) is not None
 
     def run_recorded(self, n_rec: int, progress=None):
         """Integrate from start_x to end_x in the compiled loop.

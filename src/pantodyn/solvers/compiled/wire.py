@@ -60,7 +60,7 @@ def _taken(used, k, slot):
 
 
 @kernel
-def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which):
+def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which, wire_rows, wval):
     """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
 
     Modal: n is dense, the solve elementwise. FE: n is nonzero only at the element's free
@@ -69,13 +69,15 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which):
     ``_BlockSolve.local`` does: ``ukey`` their DOFs, ``ucol`` them, ``unext[0]`` the next slot
     to replace; one cache per factorisation (W[13..15][_UNITS_STEP] for the regular step's,
     [_UNITS_MASS] for the mass matrix'), whose factorisation must stay the same for its
-    lifetime. A bordered-diagonal structure (modal, ``arrow`` its borders, :mod:`.bordered`):
-    the solve with the factor's border ``arrow[which]``.
+    lifetime. The Craig-Bampton coordinates (modal, ``arrow`` the borders, :mod:`.bordered`):
+    n = sum_j wval[3 + j] wire_rows[rows[j]] over the element's four wire DOFs (``rows`` their
+    flattened basis rows, node * 2 + DOF, and ``wval[3:7]`` the weights: as :func:`_wire_at`
+    leaves them), combined the same way from the factor's solutions of those basis rows
+    (``arrow[which]`` its border), kept in the same slots: a new element costs two solves, a
+    step none, where a whole solve of n would cost one per call.
     """
-    if fac.shape[1] == 2:
-        if arrow is None:
-            return banded_solve(fac, wk)
-        return _bordered_solve(fac, arrow[which], wk)
+    if fac.shape[1] == 2 and arrow is None:
+        return banded_solve(fac, wk)
     m = wk.shape[0]
     slots = ukey.shape[0]
     # the columns of the element's DOFs, in their order (a missing one made in the slot
@@ -97,12 +99,15 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which):
             while _taken(used, k, slot):
                 slot = (slot + 1) % slots
             unext[0] = (slot + 1) % slots
-            e = np.zeros(m)
-            e[r] = 1.0
-            _copy(ucol[slot], banded_solve(fac, e))
+            if arrow is None:
+                e = np.zeros(m)
+                e[r] = 1.0
+                _copy(ucol[slot], banded_solve(fac, e))
+            else:
+                _copy(ucol[slot], _bordered_solve(fac, arrow[which], wire_rows[r // 2, r % 2]))
             ukey[slot] = r
         used[k] = slot
-        coef[k] = wk[r]
+        coef[k] = wk[r] if arrow is None else wval[3 + j]
         k += 1
     # sum_j n_j A^-1 e_j in one pass, each entry's terms added in the DOFs' order from 0 (as
     # four passes of out += n_j col_j would)
@@ -152,6 +157,10 @@ def _wire_at(x, element, M, W):
             wk = w[k]
             for j in range(wk.shape[0]):
                 wk[j] = s0 * r0[j] + s1 * r1[j] + s2 * r2[j] + s3 * r3[j]
+        # n's rows and weights (for _local_solve in the Craig-Bampton coordinates)
+        for j in range(4):
+            wprev[j] = 2 * e + j
+            wval[3 + j] = S[0, j]
     else:
         # the element's free DOFs only: clear the last element's, set this one's
         for j in range(4):
