@@ -218,6 +218,23 @@ BASIS_VERSION = "modal-basis/2"
 COMPONENT_BASIS_VERSION = "component-basis/1"
 
 
+def _line_key(cat: Catenary, *settings) -> str:
+    """The cache key of a basis of this line: its free-DOF mass and tangent stiffness, dropper
+    operator, free DOFs and mesh, the code's version, then the basis' own settings."""
+    M, K = cat.free_matrices()
+    return content_key(
+        BASIS_VERSION,
+        __version__,
+        M,
+        K,
+        cat.B_droppers,
+        np.asarray(cat.free),
+        cat.mesh.x,
+        int(cat.n_dof),
+        *settings,
+    )
+
+
 def modal_basis(
     cat: Catenary,
     max_freq: float,
@@ -250,22 +267,10 @@ def modal_basis(
         raise ValueError(f"modal.basis = {kind!r}: 'global' or 'components'")
     if component_max_freq is None:
         component_max_freq = max_freq
-    M, K = cat.free_matrices()
     win = None if window is None else tuple(float(w) for w in window)
     extra = () if kind == "global" else (COMPONENT_BASIS_VERSION, float(component_max_freq))
-    key = content_key(
-        BASIS_VERSION,
-        __version__,
-        M,
-        K,
-        cat.B_droppers,
-        np.asarray(cat.free),
-        cat.mesh.x,
-        int(cat.n_dof),
-        float(max_freq) if kind == "global" else None,
-        str(correction),
-        win,
-        *extra,
+    key = _line_key(
+        cat, float(max_freq) if kind == "global" else None, str(correction), win, *extra
     )
     hit = cache.load("modal-basis", key)
     from_cache = hit is not None and hit["basis"].shape[0] == len(cat.free)
@@ -294,22 +299,8 @@ def craig_bampton_system(
     cached on disk like :func:`modal_basis` (its own key: the same inputs and settings plus
     :data:`CRAIG_BAMPTON_VERSION`), so that a sweep's cases on one line build it once. ``info``
     gets ``"from_cache"``."""
-    M, K = cat.free_matrices()
     win = None if window is None else tuple(float(w) for w in window)
-    key = content_key(
-        BASIS_VERSION,
-        __version__,
-        M,
-        K,
-        cat.B_droppers,
-        np.asarray(cat.free),
-        cat.mesh.x,
-        int(cat.n_dof),
-        str(correction),
-        win,
-        CRAIG_BAMPTON_VERSION,
-        float(component_max_freq),
-    )
+    key = _line_key(cat, str(correction), win, CRAIG_BAMPTON_VERSION, float(component_max_freq))
     hit = cache.load("craig-bampton", key)
     if hit is not None and hit["T_shape"][0] == len(cat.free):
         if info is not None:

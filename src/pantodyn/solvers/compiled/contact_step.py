@@ -23,7 +23,7 @@ from .band import (
     _scatter_sub,
     _small_mv,
 )
-from .bordered import _BC, _BK, _BM, _FBM, _FBREG, _mass_solve, _mv, _solve
+from .bordered import _BC, _BK, _BM, _mass_solve, _mv, _solve
 from .droppers import (
     _dropper_slack,
     _row_dot,
@@ -126,18 +126,7 @@ def _acc_contact(st, element, M, W, par, arrow):
             _row_sub(rhs_s, kslack[i] * _row_dot(i, s, 1.0, B, Bp, Bj, Bv), i, B, Bp, Bj, Bv)
     rhs_p = _pantograph_load(pf, pc, yd, pk, y)
     x0_s = _mass_solve(fac_M, rhs_s, arrow)
-    x1_s = _local_solve(
-        fac_M,
-        n,
-        W[12],
-        W[13][_UNITS_MASS],
-        W[14][_UNITS_MASS],
-        W[15][_UNITS_MASS],
-        arrow,
-        _FBM,
-        M[_WIRE_ROWS],
-        W[3],
-    )
+    x1_s = _local_solve(fac_M, n, M, W, arrow, np.int64(_UNITS_MASS))
     x0_p, x1_p = _small_mv(invMp, rhs_p), _small_mv(invMp, gp)
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
     rest = v * v * zs2 + 2.0 * v * _reader_dot(n1, sd, rows, sparse)
@@ -244,18 +233,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product, ar
             rhs_s[i] = MhM[i] + ChC[i]
     _scatter_sub(rhs_s, load_rows, load_values)
     if h == dt:
-        x1_s = _local_solve(
-            fac,
-            n,
-            W[12],
-            W[13][_UNITS_STEP],
-            W[14][_UNITS_STEP],
-            W[15][_UNITS_STEP],
-            arrow,
-            _FBREG,
-            M[_WIRE_ROWS],
-            W[3],
-        )
+        x1_s = _local_solve(fac, n, M, W, arrow, np.int64(_UNITS_STEP))
     else:
         x1_s = _solve(fac, n, arrow, fbd)
     hM_p, hC_p = _histories(y, yd, ydd, a0, a1, a2, a3, a4, a5)
@@ -332,18 +310,7 @@ def _step_contact(st, h, element, drive, M, W, par, ipar, newmark, c_product, ar
     for i in range(n_p):
         Qdd_p[i] = a0 * Q_p[i] - hM_p[i]
         Qd_p[i] = a1 * Q_p[i] - hC_p[i]
-    Minv_n = _local_solve(
-        fac_M,
-        n,
-        W[12],
-        W[13][_UNITS_MASS],
-        W[14][_UNITS_MASS],
-        W[15][_UNITS_MASS],
-        arrow,
-        _FBM,
-        M[_WIRE_ROWS],
-        W[3],
-    )
+    Minv_n = _local_solve(fac_M, n, M, W, arrow, np.int64(_UNITS_MASS))
     drift = _project(
         n, n1, zs, zs1, v, par[_SHARE], pm[0], Minv_n, Q_s, Qd_s, Q_p, Qd_p, rows, sparse
     )

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 from .band import _copy, _count, _is_finite, _rows_times, _search_left, _search_right
-from .bordered import _FBM
 from .contact_step import _acc_contact, _step_contact
 from .free_step import _acc_free, _step_free
 from .integrator import _axpy
@@ -61,18 +60,7 @@ def _impact(st, element, M, W, par, arrow):
     n, n1 = w[0], w[1]
     rows, sparse = W[12], M[_WIRE_ROWS].shape[0] == 0
     zd = v * wval[1] + v * _reader_dot(n1, s, rows, sparse) + _reader_dot(n, sd, rows, sparse)
-    Minv_n = _local_solve(
-        M[_FAC_M],
-        n,
-        W[12],
-        W[13][_UNITS_MASS],
-        W[14][_UNITS_MASS],
-        W[15][_UNITS_MASS],
-        arrow,
-        _FBM,
-        M[_WIRE_ROWS],
-        W[3],
-    )
+    Minv_n = _local_solve(M[_FAC_M], n, M, W, arrow, np.int64(_UNITS_MASS))
     P = max(yd[0] - zd, 0.0) / (share / pm[0] + _reader_dot(n, Minv_n, rows, sparse))
     fst[_IMPULSE] += P
     sd_new = _axpy(sd, P, Minv_n)

@@ -19,8 +19,6 @@ from .fpenv import flushed_subnormals
 from .layout import (
     _DRIFT,
     _ERR,
-    _FAC_M,
-    _FAC_REG,
     _FINT,
     _IMPULSE,
     _UNIT_SLOTS,
@@ -168,27 +166,24 @@ class FastNewmarkSolver(NewmarkSolver):
             else:
                 wire_rows[ok] = basis_rows(st.basis, idx[ok])
             wire_idx = np.zeros((0, 2), dtype=np.int64)
+        self._arrow, factors = None, None
+        if st.bordered is not None:
+            # the factors of M and of the regular step's matrix, bordered (compiled.bordered)
+            abK, abM, abC = band
+            bdK, bdM, bdC = st.bordered[1]
+            a0, a1 = self._step_weights()
+            fac_M, fbd_M = bordered_factor(abM, abM, abM, bdM, bdM, bdM, 0.0, 0.0)
+            fac, fbd = bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1)
+            factors = (fac_M, fac)
+            self._arrow = (bdK, bdM, bdC, fbd_M, fbd, span_rows(self._B, bdK[1]))
         model = self._pack(
             band,
             wire_rows,
             wire_idx,
             _dense_or_csr(self._B, m, dense_rows=True),
             _dense_or_csr(st.support_rows, m),
+            factors,
         )
-        self._arrow = None
-        if st.bordered is not None:
-            # the factors of M and of the regular step's matrix, bordered (compiled.bordered)
-            abK, abM, abC = band
-            bdK, bdM, bdC = st.bordered[1]
-            a0, a1, *_ = self._coefficients(self.dt)
-            if self.hht:
-                a0 = a0 * self._kappa
-            fac_M, fbd_M = bordered_factor(abM, abM, abM, bdM, bdM, bdM, 0.0, 0.0)
-            fac, fbd = bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1)
-            model = list(model)
-            model[_FAC_M], model[_FAC_REG] = fac_M, fac
-            model = tuple(model)
-            self._arrow = (bdK, bdM, bdC, fbd_M, fbd, span_rows(self._B, st.bordered[1][0][1]))
         return model
 
     def _wire_dofs(self) -> np.ndarray:
@@ -197,21 +192,29 @@ class FastNewmarkSolver(NewmarkSolver):
         base += WIRE_OFFSET["contact_wire"]
         return np.stack([base, base + 1], axis=1)
 
-    def _pack(self, band, wire_rows, wire_idx, B_ops, support_ops) -> tuple:
+    def _step_weights(self) -> tuple[float, float]:
+        """(a0, a1) of the regular step's matrix K + a0 M + a1 C (HHT-alpha: a0 / (1 + alpha))."""
+        a0, a1, *_ = self._coefficients(self.dt)
+        return (a0 * self._kappa if self.hht else a0), a1
+
+    def _pack(self, band, wire_rows, wire_idx, B_ops, support_ops, factors=None) -> tuple:
         """The model tuple (:mod:`.layout`) from the structure's band (K, M, C), the wire's
-        basis rows or free-DOF indices, and the droppers' and supports' row operators."""
+        basis rows or free-DOF indices, and the droppers' and supports' row operators;
+        ``factors`` (M's, the regular step's) where they are not the band's Cholesky factors
+        (the Craig-Bampton coordinates' bordered ones)."""
         st, pan = self.structure, self.pan
         f = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
         abK, abM, abC = band
-        a0, a1, *_ = self._coefficients(self.dt)
-        if self.hht:  # the step's matrix K + a1 C + a0/(1+alpha) M (NewmarkSolver._base)
-            a0 = a0 * self._kappa
+        # the step's matrix K + a1 C + a0/(1+alpha) M (NewmarkSolver._base)
+        a0, a1 = self._step_weights()
         A_p = pan.stiffness + a0 * np.diag(pan.mass) + a1 * pan.damping
+        if factors is None:
+            factors = (banded_cholesky(abM), banded_cholesky(abK + a0 * abM + a1 * abC))
         return (
             abM,
             abC,
             abK,
-            banded_cholesky(abM),
+            factors[0],
             f(pan.mass),
             f(pan.damping),
             f(pan.stiffness),
@@ -226,7 +229,7 @@ class FastNewmarkSolver(NewmarkSolver):
             f(self._static_elongation),
             f(self._slack_stiffness),
             *support_ops,
-            banded_cholesky(abK + a0 * abM + a1 * abC),
+            factors[1],
             f(np.linalg.inv(A_p)),
         )
 

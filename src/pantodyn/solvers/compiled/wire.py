@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from .band import _copy, _dot, _search_right, banded_solve
-from .bordered import _bordered_solve
+from .bordered import _FBM, _FBREG, _bordered_solve
 from .jit import inlined, kernel
-from .layout import _NODE_X, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
+from .layout import _NODE_X, _UNITS_MASS, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
 
 
 @inlined
@@ -60,8 +60,10 @@ def _taken(used, k, slot):
 
 
 @kernel
-def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which, wire_rows, wval):
-    """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`).
+def _local_solve(fac, wk, M, W, arrow, slot):
+    """A^-1 n for a contact-wire reader n (a row of ``w`` from :func:`_wire_at`), A the
+    factorisation ``fac`` of the regular step (``slot`` _UNITS_STEP) or of the mass matrix
+    (_UNITS_MASS): the slot of W[13..15] its kept solutions are in.
 
     Modal: n is dense, the solve elementwise. FE: n is nonzero only at the element's free
     DOFs (``rows``, W[12]), and A^-1 n is combined from the unit-vector solutions A^-1 e_r,
@@ -78,6 +80,9 @@ def _local_solve(fac, wk, rows, ukey, ucol, unext, arrow, which, wire_rows, wval
     """
     if fac.shape[1] == 2 and arrow is None:
         return banded_solve(fac, wk)
+    rows, wire_rows, wval = W[12], M[_WIRE_ROWS], W[3]
+    ukey, ucol, unext = W[13][slot], W[14][slot], W[15][slot]
+    which = _FBM if slot == _UNITS_MASS else _FBREG
     m = wk.shape[0]
     slots = ukey.shape[0]
     # the columns of the element's DOFs, in their order (a missing one made in the slot
