@@ -1,10 +1,12 @@
 """How the direct-newmark statistics converge with the time step and the element length.
 
-Runs the en50318-2002 preset at 300 km/h with direct-newmark at the refinements below, keeps
-each finished case in docs/data/direct_convergence.json (resumable) and prints a Markdown table
-with the first-order extrapolation in dt (Newmark gamma = 0.55 is first order). Usage::
+Runs a preset (en50318-2002 by default) at 300 km/h (or ``--set simulation.speed_kmh=...``)
+with direct-newmark at the refinements below, keeps each finished case in --out
+(docs/data/direct_convergence.json by default; resumable) and prints a Markdown table with the
+first-order extrapolation in dt (Newmark gamma = 0.55 is first order). Usage::
 
-    python examples/direct_convergence.py [--out FILE] [--set KEY=VALUE ...] [--match TEXT]
+    python examples/direct_convergence.py [--preset NAME] [--out FILE] [--set KEY=VALUE ...]
+                                          [--match TEXT]
 """
 
 from __future__ import annotations
@@ -39,11 +41,14 @@ CASES = (
     ("HHT-α −0.05, dt 0.0625 ms, h 0.125 m", 6.25e-5, 0.125, HHT),
     ("HHT-α −0.05, dt 0.03125 ms, h 0.125 m", 3.125e-5, 0.125, HHT),
     ("HHT-α −0.05, dt 0.03125 ms, h 0.0625 m", 3.125e-5, 0.0625, HHT),
+    ("HHT-α −0.05, dt 0.015625 ms, h 0.0625 m", 1.5625e-5, 0.0625, HHT),
+    ("HHT-α −0.05, dt 0.03125 ms, h 0.03125 m", 3.125e-5, 0.03125, HHT),
 )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="en50318-2002")
     ap.add_argument("--out", default="docs/data/direct_convergence.json")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--match", default="", help="run only the cases whose name starts with this")
@@ -61,12 +66,15 @@ def main() -> None:
             *args.set,
         ]
         t0 = time.perf_counter()
-        r = simulate(pantodyn.load_config("en50318-2002", over))
+        r = simulate(pantodyn.load_config(args.preset, over))
         done[name] = {
+            "preset": args.preset,
             "overrides": over,
             "statistics": r.statistics,
             "counters": r.counters,
             "n_free_dof": r.solver_settings["n_free_dof"],
+            "solver_settings": r.solver_settings,
+            "version": pantodyn.__version__,
             "wall_s": time.perf_counter() - t0,
         }
         text = json.dumps(done, indent=1)

@@ -29,7 +29,14 @@ from .pantograph.lumped import lumped_pantograph
 from .results import PantographResult, Result
 from .solvers.base import SimulationError
 from .solvers.record import record, record_train
-from .solvers.registry import SOLVERS, CompiledLoopUnavailable, make_solver, make_train_solver
+from .solvers.registry import (
+    AUTO,
+    SOLVERS,
+    CompiledLoopUnavailable,
+    auto_solver,
+    make_solver,
+    make_train_solver,
+)
 from .solvers.structure import matvec
 from .version import __version__
 
@@ -79,7 +86,10 @@ def _resolve(config, speed_kmh, solver, contact) -> ModelConfig:
         updates["simulation.solver"] = solver
     if contact is not None:
         updates["contact.law"] = contact
-    return load_config(cfg, updates) if updates else cfg
+    cfg = load_config(cfg, updates) if updates else cfg
+    if cfg.simulation.solver == AUTO:  # the run's config names the solver that ran
+        cfg = load_config(cfg, {"simulation.solver": auto_solver(cfg)})
+    return cfg
 
 
 def friction_factor(cfg: ModelConfig) -> float:

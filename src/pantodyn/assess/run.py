@@ -232,7 +232,7 @@ def assessment_of(
             "resolved": cfg.model_dump(mode="json"),
         },
         "solver": {
-            "solver": cfg.simulation.solver,
+            "solver": settings.get("solver", cfg.simulation.solver),
             "contact_law": cfg.contact.law,
             "time_step_s": cfg.simulation.time_step,
             "element_length_m": cfg.mesh.element_length,

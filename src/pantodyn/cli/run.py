@@ -20,12 +20,17 @@ def _simulate(cfg, speed, args, label: str):
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from ..simulation import simulate
+    from ..solvers.registry import AUTO, auto_solver
 
     if args.quiet or args.json:
         return simulate(cfg, speed_kmh=speed, solver=args.solver, contact=args.contact)
     err = Console(stderr=True)
     solver = args.solver or cfg.simulation.solver
-    if cfg.simulation.compiled and solver in ("direct-newmark", "modal-newmark"):
+    if solver == AUTO:
+        solver = auto_solver(cfg)
+    if solver == "direct-imex" or (
+        cfg.simulation.compiled and solver in ("direct-newmark", "modal-newmark")
+    ):
         from ..solvers.compiled import jit
         from ..solvers.compiled.solver import cache_present
 
@@ -139,6 +144,7 @@ def cmd_validate(args) -> int:
     for speed in speeds:
         result = _simulate(cfg, speed, args, f"{cfg.meta.name} at {speed:g} km/h")
         by_speed[int(speed)] = result.statistics
+        ran = result.solver_settings["solver"]
         if args.out:
             result.write_netcdf(Path(args.out) / f"result_{int(speed)}kmh.nc")
     cells = validation_cells(by_speed)
@@ -164,7 +170,7 @@ def cmd_validate(args) -> int:
         )
     con.print(
         _stats_table(
-            f"EN 50318:2002 check of {cfg.meta.name} ({args.solver or cfg.simulation.solver})",
+            f"EN 50318:2002 check of {cfg.meta.name} ({ran})",
             ["statistic", "km/h", "range", "pantodyn", "", "seed Table 2"],
             rows,
         )

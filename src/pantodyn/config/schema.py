@@ -218,10 +218,13 @@ class Simulation(_Section):
 
     speed_kmh: float = Field(300.0, gt=0, description="[km/h] running speed")
     solver: Literal[
-        "direct-newmark", "modal-rk4", "modal-newmark", "direct-explicit", "direct-imex"
+        "direct-newmark", "modal-rk4", "modal-newmark", "direct-explicit", "direct-imex", "auto"
     ] = Field(
         "direct-newmark",
-        description="'direct-newmark' (implicit Newmark on the full FE model, the reference), "
+        description="'auto' (the EN 50318 presets: direct-imex where it applies, i.e. one "
+        "pantograph, compatibility by a Lagrange multiplier, Rayleigh damping and the compiled "
+        "loop, else direct-newmark; the run's config names the one that ran), "
+        "'direct-newmark' (implicit Newmark on the full FE model, the reference), "
         "'modal-rk4' (the seed's method: Galerkin on FE modes, fixed-step RK4), "
         "'modal-newmark' (the same basis, integrated as direct-newmark) or 'direct-explicit' "
         "(the FE model with a lumped mass, explicit central differences: ~8x less CPU, force "

@@ -43,6 +43,38 @@ SOLVERS = {
 }
 
 
+#: the solver name that chooses one of SOLVERS for the run (:func:`auto_solver`)
+AUTO = "auto"
+
+
+def imex_refusal(cfg: ModelConfig) -> str | None:
+    """Why ``direct-imex`` cannot run this config: the field and its value, or None where it
+    can (one pantograph, compatibility by a Lagrange multiplier, Rayleigh damping, the
+    compiled loop; its structural checks, a messenger held by a support or a mass coupling
+    the wires, cannot arise from a config)."""
+    offsets = list(cfg.train.pantograph_offsets)
+    if len(offsets) > 1:
+        return f"train.pantograph_offsets = {offsets}"
+    if cfg.contact.law != "compatibility":
+        return f"contact.law = {cfg.contact.law!r}"
+    if cfg.contact.formulation != "lagrange":
+        return f"contact.formulation = {cfg.contact.formulation!r}"
+    if cfg.damping.kind != "rayleigh":
+        return f"damping.kind = {cfg.damping.kind!r}"
+    if not cfg.simulation.compiled:
+        return "simulation.compiled = false"
+    return None
+
+
+def auto_solver(cfg: ModelConfig) -> str:
+    """The solver ``simulation.solver = 'auto'`` runs: ``direct-imex`` where it applies, the
+    cheapest solver measured to meet the accuracy criterion on the reference cases (1.7-1.8x
+    less time than direct-newmark on the EN 50318 lines at 300 km/h: docs/imex.md), else
+    ``direct-newmark`` (a train, penalty contact, the elimination formulation, another
+    damping, the Python loop)."""
+    return "direct-imex" if imex_refusal(cfg) is None else "direct-newmark"
+
+
 class CompiledLoopUnavailable(Note):
     """A run asked for the compiled time loop (``simulation.compiled = true``, the default) and
     cannot have it: it runs the Python loop (the same results to round-off, slower)."""
