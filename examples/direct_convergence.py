@@ -59,6 +59,7 @@ def main() -> None:
         if name in done or not name.startswith(args.match):
             continue
         over = [
+            "simulation.solver=direct-newmark",
             "simulation.speed_kmh=300",
             f"simulation.time_step={dt}",
             f"mesh.element_length={h}",

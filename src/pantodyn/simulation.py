@@ -27,16 +27,10 @@ from .fem.model import build_catenary
 from .notes import Note
 from .pantograph.lumped import lumped_pantograph
 from .results import PantographResult, Result
+from .solvers import registry
 from .solvers.base import SimulationError
 from .solvers.record import record, record_train
-from .solvers.registry import (
-    AUTO,
-    SOLVERS,
-    CompiledLoopUnavailable,
-    auto_solver,
-    make_solver,
-    make_train_solver,
-)
+from .solvers.registry import SOLVERS, CompiledLoopUnavailable, make_solver, make_train_solver
 from .solvers.structure import matvec
 from .version import __version__
 
@@ -87,8 +81,8 @@ def _resolve(config, speed_kmh, solver, contact) -> ModelConfig:
     if contact is not None:
         updates["contact.law"] = contact
     cfg = load_config(cfg, updates) if updates else cfg
-    if cfg.simulation.solver == AUTO:  # the run's config names the solver that ran
-        cfg = load_config(cfg, {"simulation.solver": auto_solver(cfg)})
+    if cfg.simulation.solver == registry.AUTO:  # the run's config names the solver that ran
+        cfg = load_config(cfg, {"simulation.solver": registry.auto_solver(cfg)})
     return cfg
 
 
@@ -120,8 +114,9 @@ def check_run(cfg: ModelConfig) -> None:
             f"= sqrt({cw.tension:g} N / {cw.linear_mass:g} kg/m) = {c:.1f} m/s); must be below "
             "it"
         )
-    if sim.solver not in SOLVERS:
-        raise ConfigError(f"simulation.solver = {sim.solver!r}: allowed {', '.join(SOLVERS)}")
+    allowed = (*SOLVERS, registry.AUTO)
+    if sim.solver not in allowed:
+        raise ConfigError(f"simulation.solver = {sim.solver!r}: allowed {', '.join(allowed)}")
     h = cfg.mesh.element_length
     steps = MIN_STEPS_PER_ELEMENT[cfg.contact.law]
     if v * sim.time_step > h / steps:

@@ -149,7 +149,7 @@ def test_assessment_json_holds_every_case_value_limit_and_verdict(assessed):
     assert on_disk["config"]["resolved"] == json.loads(cfg.model_dump_json())
     assert re.fullmatch(r"[0-9a-f]{64}", on_disk["config"]["hash"])
     assert on_disk["config"]["overrides"] == list(FAST)
-    assert on_disk["solver"]["solver"] == "direct-newmark"
+    assert on_disk["solver"]["solver"] == "direct-imex"  # the preset's 'auto', as it ran
     assert on_disk["solver"]["settings"]["time_step_s"] == 2e-3
     assert on_disk["speeds_kmh"] == SPEEDS
     limits = load_limits()

@@ -33,7 +33,9 @@ def test_result_carries_config_settings_and_version(tiny_result):
     assert "time" in ds.coords and ds["time"].attrs["units"] == "s"
     assert json.loads(ds.attrs["config_json"])["line"]["spans"] == 2
     settings = json.loads(ds.attrs["solver_settings"])
-    assert settings["solver"] == "direct-newmark"
+    # the preset's solver is 'auto': the result's config and settings name the one that ran
+    assert settings["solver"] == "direct-imex"
+    assert json.loads(ds.attrs["config_json"])["simulation"]["solver"] == "direct-imex"
     assert settings["contact_law"] == "compatibility"
     assert ds.attrs["pantodyn_version"] == pantodyn.__version__
     assert set(tiny_result.statistics) == {
@@ -209,3 +211,23 @@ def test_a_run_that_is_not_a_whole_number_of_steps_keeps_a_uniform_record():
     steps = np.diff(result.time)
     assert np.allclose(steps, 2e-3, rtol=1e-9, atol=0.0)
     assert np.isfinite(result.statistics["std"])
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        ([], "direct-imex"),
+        (["train.pantograph_offsets=[0.0, 200.0]"], "direct-newmark"),
+        (["contact.law=penalty"], "direct-newmark"),
+        (["contact.formulation=elimination"], "direct-newmark"),
+        (["damping.kind=modal"], "direct-newmark"),
+        (["simulation.compiled=false"], "direct-newmark"),
+        (["simulation.solver=direct-explicit"], "direct-explicit"),
+    ],
+)
+def test_auto_runs_direct_imex_where_it_applies_else_direct_newmark(overrides, expected):
+    from pantodyn.simulation import resolve_run
+
+    cfg = pantodyn.load_config("en50318-2002", overrides)
+    assert cfg.simulation.solver == ("auto" if "solver" not in str(overrides) else expected)
+    assert resolve_run(cfg).simulation.solver == expected

@@ -36,6 +36,7 @@ def test_b_free_meets_the_accuracy_criterion_against_the_independent_reference(s
         for k in CRITERION_KEYS
     )
     assert not failing, (
-        f"{PRESET} at {speed:g} km/h ({result.solver_settings['solver']}) is outside the accuracy criterion in "
+        f"{PRESET} at {speed:g} km/h ({result.solver_settings['solver']}) is outside the "
+        "accuracy criterion in "
         f"{', '.join(SHORT_LABELS[k] for k in failing)} against {reference['source']}: {table}"
     )
