@@ -15,7 +15,11 @@ The converged references are data with their source, like the presets:
   (shared/reference/independent-reference.md);
 - ``en50318-2002`` at 300 km/h: pantodyn's own direct refinement study, the finest run
   (HHT-alpha -0.05, dt 0.03125 ms, h 0.0625 m; docs/validation.md, data
-  docs/data/direct_convergence_hht.json).
+  docs/data/direct_convergence_hht.json);
+- ``en50318-b-free`` at 350 km/h: the same study at 350 km/h, the finest run (dt 0.015625 ms,
+  h 0.0625 m; data docs/data/direct_convergence_hht_350_b_free.json). ``en50318-2002`` at
+  350 km/h has none: its statistics still move by up to 0.9 % (the minimum near zero by 3 N)
+  from h 0.125 to 0.0625 m, and at h 0.03125 m the contact chatters (docs/validation.md).
 """
 
 from __future__ import annotations
@@ -87,6 +91,22 @@ CONVERGED = {
         },
         "source": "pantodyn direct refinement study, finest run: HHT-alpha -0.05, dt 0.03125 ms, "
         "h 0.0625 m (docs/validation.md)",
+    },
+    ("en50318-b-free", 350.0): {
+        "statistics": {
+            "mean": 117.40,
+            "std": 38.84,
+            "stat_max": 233.92,
+            "stat_min": 0.89,
+            "max": 242.20,
+            "min": 32.31,
+            "uplift_max_mm": 78.01,
+            "loss_pct": 6.83,
+        },
+        "source": "pantodyn direct refinement study at 350 km/h, finest run: HHT-alpha -0.05, "
+        "dt 0.015625 ms, h 0.0625 m (docs/validation.md; halving h from 0.125 m moves every "
+        "statistic by <= 0.1 % but the minimum, 1.0 %; data "
+        "docs/data/direct_convergence_hht_350_b_free.json)",
     },
 }
 

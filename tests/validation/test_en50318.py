@@ -4,7 +4,9 @@ The preset is not tuned to pass (its inputs are provisional: shared/reference/en
 Which cells fail, by how much and what moves them is documented in docs/validation.md. This test
 checks that the validation runs end to end and reports honestly (exit code, JSON cells, ranges);
 ``test_every_cell_passes`` states the goal and is an expected failure until the model meets it
-(strict: once it passes, the marker must go).
+(strict: once it passes, the marker must go). The check runs as a user runs it, with the
+preset's solver ('auto': direct-imex); docs/validation.md's 16 numbers are the reference's
+(direct-newmark), run here too, and the two must give the same verdict in every cell.
 """
 
 from __future__ import annotations
@@ -53,16 +55,26 @@ LOSS_POINTS = 0.05
 pytestmark = pytest.mark.slow
 
 
-@pytest.fixture(scope="module")
-def validation(tmp_path_factory):
-    out = tmp_path_factory.mktemp("validate")
+def _validate(out, *extra):
     import contextlib
     import io
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        code = main(["validate", "en50318-2002", "--json", "-o", str(out)])
+        code = main(["validate", "en50318-2002", "--json", "-o", str(out), *extra])
     return code, json.loads(buf.getvalue()), out
+
+
+@pytest.fixture(scope="module")
+def validation(tmp_path_factory):
+    """The check as a user runs it: the preset's solver."""
+    return _validate(tmp_path_factory.mktemp("validate"))
+
+
+@pytest.fixture(scope="module")
+def reference_validation(tmp_path_factory):
+    """The check with the reference solver, whose numbers docs/validation.md records."""
+    return _validate(tmp_path_factory.mktemp("validate_ref"), "--solver", "direct-newmark")
 
 
 def test_validation_reports_every_cell(validation):
@@ -108,8 +120,8 @@ def test_every_cell_passes(validation):
     assert not failing, "failing cells: " + ", ".join(failing)
 
 
-def test_the_16_numbers_are_the_ones_in_docs_validation(validation):
-    _, cells, _ = validation
+def test_the_16_numbers_are_the_ones_in_docs_validation(reference_validation):
+    _, cells, _ = reference_validation
     by = {(c["speed_kmh"], c["statistic"]): c["value"] for c in cells}
     moved = []
     for speed, recorded in RECORDED.items():
@@ -124,3 +136,25 @@ def test_the_16_numbers_are_the_ones_in_docs_validation(validation):
             if not abs(got - value) <= tol:
                 moved.append(f"{key}@{speed:g} = {got:.4f} (docs {value:.2f}, tol {tol:.3g})")
     assert not moved, "moved from docs/validation.md: " + "; ".join(moved)
+
+
+def test_the_presets_solver_gives_the_references_verdict_in_every_cell(
+    validation, reference_validation
+):
+    # direct-imex (the preset's 'auto') against direct-newmark: the same PASS/FAIL in all 16
+    # cells, and every statistic within the project's accuracy criterion of the reference's
+    # (measured: at most 0.8 of a tolerance, the loss of contact at 300 km/h, 4.94 against
+    # 4.86 %; each solver is within 0.4 of a tolerance of the converged solution there,
+    # docs/imex.md), so a change that makes the default drift from the reference fails here
+    from pantodyn.accuracy import criterion_errors
+
+    _, cells, _ = validation
+    _, ref_cells, _ = reference_validation
+    key = lambda c: (c["speed_kmh"], c["statistic"])  # noqa: E731
+    ref = {key(c): c for c in ref_cells}
+    assert {key(c): c["pass"] for c in cells} == {k: c["pass"] for k, c in ref.items()}
+    for v in (250.0, 300.0):
+        got = {c["statistic"]: c["value"] for c in cells if c["speed_kmh"] == v}
+        want = {c["statistic"]: c["value"] for c in ref_cells if c["speed_kmh"] == v}
+        errors = criterion_errors(got, want)
+        assert all(e <= 1.0 for e in errors.values()), (v, errors)
