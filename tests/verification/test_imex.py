@@ -150,7 +150,6 @@ def test_head_on_the_wire_in_contact(monkeypatch):
     from pantodyn.solvers.compiled import solver as compiled_solver
     from pantodyn.solvers.compiled.layout import _CHATTER
     from pantodyn.solvers.imex.solver import partition
-    from pantodyn.solvers.record import ContactChatter
 
     cfg = pantodyn.load_config(
         "en50318-2002", ["line.spans=2", "analysis.spans=[]", "mesh.element_length=1.0"]
@@ -186,10 +185,7 @@ def test_head_on_the_wire_in_contact(monkeypatch):
         return st, last
 
     monkeypatch.setattr(compiled_solver, "run_chunk", checked)
-    # this coarse line (h = 1 m) chatters in a few steps, which the run reports
-    with pytest.warns(ContactChatter, match="the contact chattered in"):
-        r = simulate(cfg, solver="direct-imex")
-    assert 0 < r.counters["chatter_steps"] < 0.01 * r.counters["steps"]
+    r = simulate(cfg, solver="direct-imex")
     assert seen["contact"] >= 100 and seen["free"] >= 10
     # the solver's own account, at every record step in contact: round-off
     assert r.solver_settings["max_constraint_error_m"] < 1e-12

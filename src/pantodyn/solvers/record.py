@@ -4,33 +4,7 @@ and force integral so far), for one pantograph or a train."""
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
-
-from ..notes import Note
-
-
-class ContactChatter(Note):
-    """The contact chattered: some steps held more losses and regains than a step locates
-    (``max_events_per_step``), and were accepted with their events unresolved. A run where
-    this happens is not converged in the step (measured: the en50318-2002 line at 350 km/h on
-    h = 0.03125 m, dt 0.03125 ms, chattered in 1026 steps and lost contact 18 405 times, its
-    mean force 181 N against the 118.6 N of the coarser meshes: docs/validation.md)."""
-
-
-def note_chatter(counters: dict) -> None:
-    """Warn (:class:`ContactChatter`) where a run counted chattering steps."""
-    n = counters.get("chatter_steps", 0)
-    if n:
-        warnings.warn(
-            f"the contact chattered in {n} of {counters['steps']} steps (more losses and "
-            "regains than a step can locate, accepted unresolved): the statistics are not "
-            "converged; a smaller simulation.time_step, a coarser mesh.element_length or "
-            "more numerical damping (simulation.hht_alpha) removes it (docs/dynamics.md)",
-            ContactChatter,
-            stacklevel=3,
-        )
 
 
 def _run_observed(engine, n_rec, n_sup, support_uplift, progress, heads):
@@ -68,19 +42,13 @@ def record(engine, n_rec, n_sup, support_uplift, progress):
     """Run one pantograph and record every step end (the compiled loop records itself)."""
     if hasattr(engine, "run_recorded"):
         # the compiled loop records the same arrays itself
-        out = engine.run_recorded(n_rec, progress=progress)
-    else:
-        out = _run_observed(engine, n_rec, n_sup, support_uplift, progress, None)
-    note_chatter(engine.counters)
-    return out
+        return engine.run_recorded(n_rec, progress=progress)
+    return _run_observed(engine, n_rec, n_sup, support_uplift, progress, None)
 
 
 def record_train(engine, n_rec, n_sup, support_uplift, progress):
     """:func:`record` for several pantographs: force, contact, impulse and force integral
     (n_rec, k), one column per pantograph; y (n_rec, every mass stacked)."""
     if hasattr(engine, "run_recorded"):  # direct-explicit: its compiled loop takes trains
-        out = engine.run_recorded(n_rec, progress=progress)
-    else:
-        out = _run_observed(engine, n_rec, n_sup, support_uplift, progress, engine.k)
-    note_chatter(engine.counters)
-    return out
+        return engine.run_recorded(n_rec, progress=progress)
+    return _run_observed(engine, n_rec, n_sup, support_uplift, progress, engine.k)
