@@ -89,7 +89,7 @@ def run_one(preset, speed, over, dt, h) -> dict:
         ],
     )
     t0 = time.perf_counter()
-    res = simulate(cfg)
+    res = simulate(cfg, solver="direct-newmark")  # the study's solver (the presets' is 'auto')
     wall = time.perf_counter() - t0
     st = res.solver_settings
     return {

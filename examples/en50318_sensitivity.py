@@ -83,7 +83,8 @@ def run_case(overrides, speed):
     else:
         cfg = pantodyn.load_config("en50318-2002", over)
     t0 = time.perf_counter()
-    result = simulate(cfg, speed_kmh=speed)
+    # the study's solver, whose numbers docs/validation.md records (the preset's is 'auto')
+    result = simulate(cfg, speed_kmh=speed, solver="direct-newmark")
     return {
         "statistics": result.statistics,
         "counters": result.counters,
