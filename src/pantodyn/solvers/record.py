@@ -4,7 +4,43 @@ and force integral so far), for one pantograph or a train."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+
+from ..notes import Note
+
+
+class ContactChatter(Note):
+    """The contact chattered: many steps held more losses and regains than a step locates
+    (``max_events_per_step``), and were accepted with their events unresolved. Measured: the
+    en50318-2002 line at 350 km/h on h = 0.03125 m, dt 0.03125 ms chattered in 1026 of
+    117 811 steps (0.87 %) and lost contact 18 405 times, its mean force 181 N against the
+    118.6 N of every coarser mesh (docs/validation.md), while the verification suite's 130
+    runs that go through :func:`record` have at most 2 such steps (at most 0.13 % of their
+    steps, the short coarse cases), and the default runs none."""
+
+
+#: a run says it chattered from this many unresolved steps ...
+CHATTER_MIN_STEPS = 10
+#: ... that are at least this share of its steps [-] (between the suite's at most 2 steps and
+#: 0.13 %, and the chattering run's 1026 and 0.87 %)
+CHATTER_MIN_SHARE = 1e-3
+
+
+def note_chatter(counters: dict) -> None:
+    """Warn (:class:`ContactChatter`) where a run counted many chattering steps: at least
+    :data:`CHATTER_MIN_STEPS` and :data:`CHATTER_MIN_SHARE` of its steps."""
+    n, steps = counters.get("chatter_steps", 0), max(counters.get("steps", 0), 1)
+    if n >= CHATTER_MIN_STEPS and n >= CHATTER_MIN_SHARE * steps:
+        warnings.warn(
+            f"the contact chattered in {n} of {steps} steps (more losses and regains than a "
+            "step can locate, accepted unresolved): the statistics are not converged; a "
+            "smaller simulation.time_step, a coarser mesh.element_length or more numerical "
+            "damping (simulation.hht_alpha) removes it (docs/validation.md)",
+            ContactChatter,
+            stacklevel=3,
+        )
 
 
 def _run_observed(engine, n_rec, n_sup, support_uplift, progress, heads):
@@ -42,13 +78,19 @@ def record(engine, n_rec, n_sup, support_uplift, progress):
     """Run one pantograph and record every step end (the compiled loop records itself)."""
     if hasattr(engine, "run_recorded"):
         # the compiled loop records the same arrays itself
-        return engine.run_recorded(n_rec, progress=progress)
-    return _run_observed(engine, n_rec, n_sup, support_uplift, progress, None)
+        out = engine.run_recorded(n_rec, progress=progress)
+    else:
+        out = _run_observed(engine, n_rec, n_sup, support_uplift, progress, None)
+    note_chatter(engine.counters)
+    return out
 
 
 def record_train(engine, n_rec, n_sup, support_uplift, progress):
     """:func:`record` for several pantographs: force, contact, impulse and force integral
     (n_rec, k), one column per pantograph; y (n_rec, every mass stacked)."""
     if hasattr(engine, "run_recorded"):  # direct-explicit: its compiled loop takes trains
-        return engine.run_recorded(n_rec, progress=progress)
-    return _run_observed(engine, n_rec, n_sup, support_uplift, progress, engine.k)
+        out = engine.run_recorded(n_rec, progress=progress)
+    else:
+        out = _run_observed(engine, n_rec, n_sup, support_uplift, progress, engine.k)
+    note_chatter(engine.counters)
+    return out
