@@ -30,3 +30,28 @@ def test_a_few_unresolved_steps_get_no_note(chatter, steps):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         note_chatter({"chatter_steps": chatter, "steps": steps})
+
+
+@pytest.mark.slow
+def test_a_run_that_chatters_says_so():
+    """End to end (about a minute): a 3-span en50318-2002 line at 350 km/h on h = 0.03125 m,
+    dt 0.03125 ms (10 steps per element, the compatibility contact's floor) chatters as the
+    full line did (measured: 375 of 45 399 steps, 6712 contact losses, a mean force of 184.5 N
+    where the pantograph's momentum balance gives ~118 N), and the run gives the note."""
+    import pantodyn
+    from pantodyn.simulation import simulate
+
+    cfg = pantodyn.load_config(
+        "en50318-2002",
+        [
+            "line.spans=3",
+            "analysis.spans=[2]",
+            "mesh.element_length=0.03125",
+            "simulation.time_step=3.125e-5",
+            "simulation.solver=direct-newmark",
+        ],
+    )
+    with pytest.warns(ContactChatter, match="the contact chattered in"):
+        r = simulate(cfg, speed_kmh=350.0)
+    assert r.counters["chatter_steps"] >= 0.001 * r.counters["steps"]
+    assert r.statistics["mean"] > 150.0  # not a physical run: the note is right to say so
