@@ -68,7 +68,7 @@ def imex_refusal(cfg: ModelConfig) -> str | None:
 
 def auto_solver(cfg: ModelConfig) -> str:
     """The solver ``simulation.solver = 'auto'`` runs: ``direct-imex`` where it applies, the
-    cheapest solver measured to meet the accuracy criterion on the reference cases (1.7-1.8x
+    cheapest solver measured to meet the accuracy criterion on the reference cases (1.6-1.8x
     less time than direct-newmark on the EN 50318 lines at 300 km/h: docs/imex.md), else
     ``direct-newmark`` (a train, penalty contact, the elimination formulation, another
     damping, the Python loop)."""
