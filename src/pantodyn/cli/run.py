@@ -19,15 +19,13 @@ from .common import EXIT_FAILED, UserError, _console, _print_json, _stats_table
 def _simulate(cfg, speed, args, label: str):
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from ..simulation import simulate
-    from ..solvers.registry import AUTO, auto_solver
+    from ..simulation import resolve_run, simulate
 
     if args.quiet or args.json:
         return simulate(cfg, speed_kmh=speed, solver=args.solver, contact=args.contact)
     err = Console(stderr=True)
-    solver = args.solver or cfg.simulation.solver
-    if solver == AUTO:
-        solver = auto_solver(cfg)
+    # the solver the run will take ('auto' resolved, as simulate resolves it)
+    solver = resolve_run(cfg, speed, args.solver, args.contact).simulation.solver
     if solver == "direct-imex" or (
         cfg.simulation.compiled and solver in ("direct-newmark", "modal-newmark")
     ):

@@ -48,10 +48,11 @@ AUTO = "auto"
 
 
 def imex_refusal(cfg: ModelConfig) -> str | None:
-    """Why ``direct-imex`` cannot run this config: the field and its value, or None where it
-    can (one pantograph, compatibility by a Lagrange multiplier, Rayleigh damping, the
-    compiled loop; its structural checks, a messenger held by a support or a mass coupling
-    the wires, cannot arise from a config)."""
+    """The field and value of this config that ``direct-imex`` cannot run, or None where it
+    can: one pantograph, compatibility by a Lagrange multiplier, Rayleigh damping (its
+    structural checks, a messenger held by a support or a mass coupling the wires, cannot
+    arise from a config). The one home of that rule: the solver refuses by it, ``auto``
+    chooses by it."""
     offsets = list(cfg.train.pantograph_offsets)
     if len(offsets) > 1:
         return f"train.pantograph_offsets = {offsets}"
@@ -61,18 +62,26 @@ def imex_refusal(cfg: ModelConfig) -> str | None:
         return f"contact.formulation = {cfg.contact.formulation!r}"
     if cfg.damping.kind != "rayleigh":
         return f"damping.kind = {cfg.damping.kind!r}"
-    if not cfg.simulation.compiled:
-        return "simulation.compiled = false"
     return None
 
 
+#: what direct-imex runs, for its refusals
+IMEX_SCOPE = (
+    "simulation.solver = 'direct-imex' runs one pantograph, compatibility by a Lagrange "
+    "multiplier (contact.law = 'compatibility', contact.formulation = 'lagrange') and Rayleigh "
+    "damping (damping.kind = 'rayleigh') only; direct-newmark runs the others (a train also "
+    "direct-explicit, modal-newmark or modal-rk4)"
+)
+
+
 def auto_solver(cfg: ModelConfig) -> str:
-    """The solver ``simulation.solver = 'auto'`` runs: ``direct-imex`` where it applies, the
-    cheapest solver measured to meet the accuracy criterion on the reference cases (1.6-1.8x
-    less time than direct-newmark on the EN 50318 lines at 300 km/h: docs/imex.md), else
-    ``direct-newmark`` (a train, penalty contact, the elimination formulation, another
-    damping, the Python loop)."""
-    return "direct-imex" if imex_refusal(cfg) is None else "direct-newmark"
+    """The solver ``simulation.solver = 'auto'`` runs: ``direct-imex`` where it applies and the
+    compiled loop is asked for (``simulation.compiled``: it has no Python loop), the cheapest
+    solver measured to meet the accuracy criterion on the reference cases (1.6-1.8x less time
+    than direct-newmark on the EN 50318 lines at 300 km/h: docs/imex.md), else
+    ``direct-newmark``."""
+    imex = imex_refusal(cfg) is None and cfg.simulation.compiled
+    return "direct-imex" if imex else "direct-newmark"
 
 
 class CompiledLoopUnavailable(Note):
@@ -267,11 +276,8 @@ def make_train_solver(
     )
     asked = getattr(sim, "compiled", True)
     if name == "direct-imex":
-        raise ValueError(
-            f"train.pantograph_offsets = {list(offsets)}: simulation.solver = 'direct-imex' "
-            "runs one pantograph; a train runs with direct-explicit, direct-newmark, "
-            "modal-newmark or modal-rk4"
-        )
+        what = imex_refusal(cfg) or f"train.pantograph_offsets = {list(offsets)}"
+        raise ValueError(f"{what}: {IMEX_SCOPE}")
     if name == "direct-explicit":
         return _explicit(cfg, cat, pans, contacts, offsets, common)
     if name == "direct-newmark":
@@ -332,17 +338,9 @@ def _imex(cfg: ModelConfig, cat: Catenary, pan, contact, integrator, common) -> 
     """``direct-imex``: one pantograph, compatibility by a Lagrange multiplier, Rayleigh
     damping, the FE structure (refused otherwise, in one line naming the field). Imported
     here, as :func:`_explicit`'s solver is."""
-    what = _not_lagrange(contact)
+    what = imex_refusal(cfg)
     if what is not None:
-        raise ValueError(
-            f"{what}: simulation.solver = 'direct-imex' imposes compatibility by a Lagrange "
-            "multiplier only (contact.law = 'compatibility', contact.formulation = 'lagrange')"
-        )
-    if cfg.damping.kind != "rayleigh":
-        raise ValueError(
-            f"damping.kind = {cfg.damping.kind!r}: simulation.solver = 'direct-imex' damps the "
-            "explicit messenger by Rayleigh damping only (damping.kind = 'rayleigh')"
-        )
+        raise ValueError(f"{what}: {IMEX_SCOPE}")
     from .imex.solver import ImexSolver
 
     st = fe_structure(cat, cfg.damping)
