@@ -288,7 +288,7 @@ def test_banded_cholesky_is_lapacks(n, u):
 def _solve_by_columns(fac, b):
     """banded_solve's general sweeps in Python: forward by the factor's columns (oldest row
     first), backward by columns (x[j - u..j - 1] -= U[., j] x_j after each x_j)."""
-    u, n = fac.shape[1] - 2, fac.shape[0]
+    u, n = (fac.shape[1] - 2) // 3, fac.shape[0]
     x = np.empty(n)
     for j in range(n):
         acc = b[j]
@@ -321,20 +321,63 @@ def _cholesky_general(ab):
     return fac
 
 
+def _solve_scaled(fac, b):
+    """banded_solve's sweeps for u = 5 and 3 in Python: the first u rows forward and the last u
+    backward by the general loops, the others from the rows scaled by r, x_j = b_j r_j -
+    sum_k (U[k, j] r_j) x_k (oldest row first), then x_j = z_j r_j - sum_d (U[j, j + d] r_j)
+    x_{j + d} (d = u first)."""
+    u, n = (fac.shape[1] - 2) // 3, fac.shape[0]
+    x = np.empty(n)
+    for j in range(n):
+        if j < u:
+            acc = b[j]
+            for k in range(j):
+                acc -= fac[j, u + k - j] * x[k]
+            x[j] = acc * fac[j, u + 1]
+        else:
+            acc = b[j] * fac[j, u + 1]
+            for k in range(u):
+                acc -= fac[j, u + 2 + k] * x[j - u + k]
+            x[j] = acc
+    for j in range(n - 1, -1, -1):
+        if j >= n - u:
+            acc = x[j]
+            for d in range(n - 1 - j, 0, -1):
+                acc -= fac[j + d, u - d] * x[j + d]
+            x[j] = acc * fac[j, u + 1]
+        else:
+            acc = x[j] * fac[j, u + 1]
+            for d in range(u, 0, -1):
+                acc -= fac[j, 2 * u + 2 + u - d] * x[j + d]
+            x[j] = acc
+    return x
+
+
 # u = 5 and 3 (the whole line's band and the contact wire's alone) take straight-line code
-# with constant offsets, the solve's backward sweep by rows; n <= 2u (the solve) or n <= u
-# (the factorisation) the general loops
+# with constant offsets, the solve's backward sweep by rows from the rows scaled by r; n <= 2u
+# (the solve) or n <= u (the factorisation) the general loops
 @pytest.mark.parametrize(
     ("n", "u"), [(11, 5), (200, 5), (7, 3), (57, 3), (10, 5), (6, 3), (5, 5), (4, 3)]
 )
 def test_fixed_bands_are_the_general_loops(n, u):
-    """The same terms subtracted in the same order: the same bits (exact equality), in
-    float64 arithmetic without fused multiply-adds in both."""
+    """The factor: the same terms subtracted in the same order as the general loop, the same
+    bits (exact equality), in float64 arithmetic without fused multiply-adds in both; its
+    scaled rows each U entry times its row's r, exactly. The solve: the general loops' bits
+    where it takes them (n <= 2u), else _solve_scaled's (the same operations in the same
+    order: exact equality too)."""
     ab = _random_band(n, u, seed=3 * n + u)
     fac = band.banded_cholesky(ab)
-    assert np.array_equal(fac, _cholesky_general(ab))
+    assert fac.shape == (n, 3 * u + 2)
+    assert np.array_equal(fac[:, : u + 2], _cholesky_general(ab))
+    r = fac[:, u + 1]
+    assert np.array_equal(fac[:, u + 2 : 2 * u + 2], fac[:, :u] * r[:, None])
+    for d in range(1, u + 1):
+        if d < n:
+            assert np.array_equal(fac[: n - d, 3 * u + 2 - d], fac[d:, u - d] * r[: n - d])
+        assert not fac[max(n - d, 0) :, 3 * u + 2 - d].any()
     b = np.random.default_rng(n).standard_normal(n)
-    assert np.array_equal(band.banded_solve(fac, b), _solve_by_columns(fac, b))
+    expected = _solve_by_columns(fac, b) if n <= 2 * u else _solve_scaled(fac, b)
+    assert np.array_equal(band.banded_solve(fac, b), expected)
 
 
 @numba.njit

@@ -297,12 +297,15 @@ def banded_cholesky(ab):
 
     Returns
     -------
-    fac : (n, u + 2) — A = U^T U with U's column j in row j, ``fac[j, u + i - j] = U[i, j]``
+    fac : (n, 3u + 2) — A = U^T U with U's column j in row j, ``fac[j, u + i - j] = U[i, j]``
         (``scipy.linalg.cholesky_banded(ab, lower=False)`` transposed: a column of U, which
-        both substitutions read, is contiguous), and ``fac[j, u + 1] = 1 / U[j, j]``. For
-        u = 0 (a diagonal matrix) ``fac[:, 1]`` is 1 / A itself, so that the solve is the
-        elementwise product the modal path always did. A non-positive pivot gives NaN (the
-        solution is then non-finite, which the loop reports).
+        both substitutions read, is contiguous), ``fac[j, u + 1] = r_j = 1 / U[j, j]``, and
+        the two substitutions' coefficients scaled by their row's r (:func:`banded_solve`):
+        ``fac[j, u + 2 + k] = U[j - u + k, j] r_j`` (k < u, the forward sweep's) and
+        ``fac[j, 2u + 2 + u - d] = U[j, j + d] r_j`` (1 <= d <= u, zero past the last row: the
+        backward sweep's). For u = 0 (a diagonal matrix) ``fac[:, 1]`` is 1 / A itself, so
+        that the solve is the elementwise product the modal path always did. A non-positive
+        pivot gives NaN (the solution is then non-finite, which the loop reports).
     """
     # ab + 0 ab + 0 ab is ab, to the last bit, for a finite ab: one compiled factorisation
     return banded_cholesky_of_sum(ab, ab, ab, 0.0, 0.0)
@@ -316,7 +319,7 @@ def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
     sum's array (a pass writing and one reading as much as a band)."""
     u = abK.shape[0] - 1
     n = abK.shape[1]
-    fac = np.zeros((n, u + 2))
+    fac = np.zeros((n, 3 * u + 2))
     if u == 0:
         for j in range(n):
             a = abK[0, j] + a0 * abM[0, j] + a1 * abC[0, j]
@@ -372,7 +375,24 @@ def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
             d = np.sqrt(acc) if acc > 0.0 else np.nan
             p = fac[j]
             p[0], p[1], p[2], p[3], p[4] = e0, e1, e2, d, 1.0 / d
+    _scale_rows(fac, u, n)
     return fac
+
+
+@inlined
+def _scale_rows(fac, u, n):
+    """The substitutions' coefficients of :func:`banded_cholesky`'s factor, from its U and r
+    (columns u + 2 onwards): each U entry times its row's r, so that a sweep's row is
+    ``x_j = b_j r_j - sum_k c_jk x_k``, the newest x entering by one multiply-add (the sweep
+    is a chain through it: one product and one difference a row instead of a product, a
+    difference and the product by r; 31 against 21 us for the contact wire's 5560 rows)."""
+    for j in range(n):
+        r = fac[j, u + 1]
+        for k in range(u):
+            fac[j, u + 2 + k] = fac[j, k] * r
+        for d in range(1, u + 1):
+            if j + d < n:
+                fac[j, 2 * u + 2 + u - d] = fac[j + d, u - d] * r
 
 
 @entry
@@ -385,10 +405,14 @@ def banded_solve(fac, b):
     registers (a window of the last :data:`_WINDOW`; a wider band reads its older rows from
     x) rather than read back from x just after being stored there, which made the sweep's
     cost depend on where the vectors happened to lie (a load of x aliasing a recent store:
-    120 to 430 us for the same 11 120-DOF solve; 85-90 us with the window). The terms are the
-    same, subtracted in the same order (the oldest row first): the solution to the last bit.
+    120 to 430 us for the same 11 120-DOF solve; 85-90 us with the window). In the general
+    loops the terms are LAPACK's, subtracted in the same order (the oldest row first). The
+    two bands of this package's structures (u = 5 and 3) read the factor's scaled rows
+    (:func:`_scale_rows`): the same terms, each multiplied by r before the sum rather than
+    the sum after, so the chain through a row is one product and one difference (round-off
+    apart, the same solution: 31 against 21 us for the contact wire's 5560 rows).
     """
-    u = fac.shape[1] - 2
+    u = (fac.shape[1] - 2) // 3
     n = fac.shape[0]
     x = np.empty(n)
     if u == 0:
@@ -410,20 +434,20 @@ def banded_solve(fac, b):
     # contact wire alone, by loops with constant offsets: the general loop's runtime u cost
     # the forward sweep 37 against 29 us on the main job's 11 120-DOF step matrix)
     fixed = (u == 5 or u == 3) and n > 2 * u
+    # (their rows scaled by r: x_j = b_j r_j - sum_k (U[k, j] r_j) x_k, the oldest row first,
+    # the newest by one product and difference; :func:`_scale_rows`)
     if fixed and u == 5:
         a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]  # x[j - 5] .. x[j - 1]
         for j in range(5, n):
             f = fac[j]
-            acc = b[j] - f[0] * a0 - f[1] * a1 - f[2] * a2 - f[3] * a3 - f[4] * a4
-            xj = acc * f[6]
+            xj = b[j] * f[6] - f[7] * a0 - f[8] * a1 - f[9] * a2 - f[10] * a3 - f[11] * a4
             x[j] = xj
             a0, a1, a2, a3, a4 = a1, a2, a3, a4, xj
     elif fixed:
         a0, a1, a2 = x[0], x[1], x[2]
         for j in range(3, n):
             f = fac[j]
-            acc = b[j] - f[0] * a0 - f[1] * a1 - f[2] * a2
-            xj = acc * f[4]
+            xj = b[j] * f[4] - f[5] * a0 - f[6] * a1 - f[7] * a2
             x[j] = xj
             a0, a1, a2 = a1, a2, xj
     for j in range(n if fixed else top, n):
@@ -460,19 +484,20 @@ def banded_solve(fac, b):
             for d in range(n - 1 - j, 0, -1):
                 acc -= fac[j + d, u - d] * x[j + d]
             x[j] = acc * fac[j, u + 1]
+        # (scaled: x_j = z_j r_j - sum_d (U[j, j + d] r_j) x_{j + d}, read from row j)
         if u == 5:
             c1, c2, c3, c4, c5 = x[n - 5], x[n - 4], x[n - 3], x[n - 2], x[n - 1]
             for j in range(n - 6, -1, -1):
-                acc = x[j] - fac[j + 5, 0] * c5 - fac[j + 4, 1] * c4 - fac[j + 3, 2] * c3
-                acc = acc - fac[j + 2, 3] * c2 - fac[j + 1, 4] * c1
-                xj = acc * fac[j, 6]
+                f = fac[j]
+                xj = x[j] * f[6] - f[12] * c5 - f[13] * c4 - f[14] * c3 - f[15] * c2
+                xj = xj - f[16] * c1
                 x[j] = xj
                 c5, c4, c3, c2, c1 = c4, c3, c2, c1, xj
         else:
             c1, c2, c3 = x[n - 3], x[n - 2], x[n - 1]
             for j in range(n - 4, -1, -1):
-                acc = x[j] - fac[j + 3, 0] * c3 - fac[j + 2, 1] * c2 - fac[j + 1, 2] * c1
-                xj = acc * fac[j, 4]
+                f = fac[j]
+                xj = x[j] * f[4] - f[8] * c3 - f[9] * c2 - f[10] * c1
                 x[j] = xj
                 c3, c2, c1 = c2, c1, xj
         return x
