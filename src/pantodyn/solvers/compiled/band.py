@@ -360,8 +360,19 @@ def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
             acc = abK[5, j] + a0 * abM[5, j] + a1 * abC[5, j]
             acc = acc - e0 * e0 - e1 * e1 - e2 * e2 - e3 * e3 - e4 * e4
             d = np.sqrt(acc) if acc > 0.0 else np.nan
+            r = 1.0 / d
             p = fac[j]
-            p[0], p[1], p[2], p[3], p[4], p[5], p[6] = e0, e1, e2, e3, e4, d, 1.0 / d
+            p[0], p[1], p[2], p[3], p[4], p[5], p[6] = e0, e1, e2, e3, e4, d, r
+            # the sweeps' scaled rows (_scale_rows): this row's forward ones, and the backward
+            # ones of the rows above whose U[i, j] this row holds
+            p[7], p[8], p[9], p[10], p[11] = e0 * r, e1 * r, e2 * r, e3 * r, e4 * r
+            f5[12], f4[13], f3[14], f2[15], f1[16] = (
+                e0 * f5[6],
+                e1 * f4[6],
+                e2 * f3[6],
+                e3 * f2[6],
+                e4 * f1[6],
+            )
     elif fixed:
         for j in range(3, n):
             f3, f2, f1 = fac[j - 3], fac[j - 2], fac[j - 1]
@@ -373,20 +384,26 @@ def banded_cholesky_of_sum(abK, abM, abC, a0, a1):
             acc = abK[3, j] + a0 * abM[3, j] + a1 * abC[3, j]
             acc = acc - e0 * e0 - e1 * e1 - e2 * e2
             d = np.sqrt(acc) if acc > 0.0 else np.nan
+            r = 1.0 / d
             p = fac[j]
-            p[0], p[1], p[2], p[3], p[4] = e0, e1, e2, d, 1.0 / d
-    _scale_rows(fac, u, n)
+            p[0], p[1], p[2], p[3], p[4] = e0, e1, e2, d, r
+            p[5], p[6], p[7] = e0 * r, e1 * r, e2 * r
+            f3[8], f2[9], f1[10] = e0 * f3[4], e1 * f2[4], e2 * f1[4]
+    # (the fixed loops scale the rows they write, and the backward rows above them; the
+    # first u rows here, all of them in the general loop)
+    _scale_rows(fac, u, min(n, u) if fixed else n, n)
     return fac
 
 
 @inlined
-def _scale_rows(fac, u, n):
-    """The substitutions' coefficients of :func:`banded_cholesky`'s factor, from its U and r
-    (columns u + 2 onwards): each U entry times its row's r, so that a sweep's row is
+def _scale_rows(fac, u, rows, n):
+    """The substitutions' coefficients of :func:`banded_cholesky`'s factor's first ``rows``
+    rows, from its U and r (columns u + 2 onwards): each U entry times its row's r, so that a
+    sweep's row is
     ``x_j = b_j r_j - sum_k c_jk x_k``, the newest x entering by one multiply-add (the sweep
     is a chain through it: one product and one difference a row instead of a product, a
     difference and the product by r; 31 against 21 us for the contact wire's 5560 rows)."""
-    for j in range(n):
+    for j in range(rows):
         r = fac[j, u + 1]
         for k in range(u):
             fac[j, u + 2 + k] = fac[j, k] * r
