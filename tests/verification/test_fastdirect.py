@@ -380,6 +380,30 @@ def test_fixed_bands_are_the_general_loops(n, u):
     assert np.array_equal(band.banded_solve(fac, b), expected)
 
 
+def _band_mv_by_passes(ab, x):
+    """_band_mv's terms in Python, entry by entry in the passes' order: the diagonal, then
+    for each d the d-th superdiagonal's term (A[i, i - d] x[i - d]) and subdiagonal's."""
+    u = ab.shape[0] - 1
+    y = ab[u] * x
+    for d in range(1, u + 1):
+        y[d:] = y[d:] + ab[u - d, d:] * x[:-d]
+        y[:-d] = y[:-d] + ab[u - d, d:] * x[d:]
+    return y
+
+
+# u = 3 and 5 take one expression per entry away from the ends (n > 2u), the general code at
+# the ends and for n <= 2u; blocks of 512 entries, the last one short
+@pytest.mark.parametrize(
+    ("n", "u"), [(6, 3), (7, 3), (9, 3), (10, 5), (11, 5), (13, 5), (520, 3), (1300, 5)]
+)
+def test_fixed_band_products_are_the_passes(n, u):
+    """The same terms summed in the same order: the same bits (exact equality; no fused
+    multiply-adds in either)."""
+    rng = np.random.default_rng(7 * n + u)
+    ab, x = _random_band(n, u, seed=n + 2), rng.standard_normal(n)
+    assert np.array_equal(band._band_mv(ab, x), _band_mv_by_passes(ab, x))
+
+
 @numba.njit
 def _band_mv2_called(aa, x, ab, y):
     """:func:`band._band_mv2` (a kernel without a Python wrapper) called from numba."""
