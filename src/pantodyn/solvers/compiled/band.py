@@ -326,23 +326,15 @@ def _band_mv(ab, x):
 
 @kernel
 def _band_mv2(aa, x, ab, y):
-    """A @ x + B @ y for two symmetric band matrices of one size (:func:`_band_mv`'s form),
-    block by block: each block's B y is added to its A x while both are in L1, so that
-    neither product is stored whole and read back. Each entry is (A x)_i + (B y)_i, each
-    product's terms in :func:`_band_mv`'s order: the bits of the two products summed."""
-    n = aa.shape[1]
-    out = np.empty(n)
-    tmp = np.empty(_BLOCK)
-    for b0 in range(0, n, _BLOCK):
-        b1 = min(b0 + _BLOCK, n)
-        ob = out[b0:b1]
-        # A x into the block, then B y beside it: one copy of the block's code for both (its
-        # compile is most of this kernel's)
-        for q in range(2):
-            a, v, t = (aa, x, ob) if q == 0 else (ab, y, tmp[: b1 - b0])
-            _band_block(a, v, t, b0, b1)
-        for j in range(b1 - b0):
-            ob[j] += tmp[j]
+    """A @ x + B @ y for two symmetric band matrices of one size (:func:`_band_mv`'s form):
+    the two products, then their sum, entry by entry: the bits of the two products summed.
+    (Block by block, each block's B y added to its A x while both were in L1, it was 0.9 us
+    quicker on the contact wire, 13 against 13.8 us, but a second copy of the products'
+    code to compile: 2.1 against 0.6 s of the first run.)"""
+    out = _band_mv(aa, x)
+    t = _band_mv(ab, y)
+    for j in range(out.shape[0]):
+        out[j] += t[j]
     return out
 
 
