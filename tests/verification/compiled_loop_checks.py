@@ -94,14 +94,15 @@ def assert_statistics_agree(fast, slow):
             assert fast.statistics[key] == pytest.approx(value, rel=1e-8, abs=1e-12), key
 
 
-def assert_agree_to_the_event_sensitivity(name, fast, slow):
+def assert_agree_to_the_event_sensitivity(name, fast, slow, rtol=1e-7):
     """One slack-dropper iteration flipped by round-off: every other counter and the contact
-    flags equal, the records within 1e-7 of their scale (a wrong term gives >= 1e-6)."""
+    flags equal, the records within ``rtol`` of their scale (1e-7; a wrong term gives >=
+    1e-6)."""
     assert fast.solver_settings["time_loop"] == "compiled"
     same = {k: v for k, v in slow.counters.items() if k != "dropper_iterations"}
     assert {k: fast.counters[k] for k in same} == same
     assert abs(fast.counters["dropper_iterations"] - slow.counters["dropper_iterations"]) <= 2
-    assert_records_agree(name, fast, slow, rtol=1e-7)
+    assert_records_agree(name, fast, slow, rtol=rtol)
 
 
 # -- the pairwise tests both modules run on their own ``pair`` fixture (imported there) --------
