@@ -217,7 +217,7 @@ def test_default_basis_agrees_to_the_event_sensitivity():
     changed by 1e-15 (relative) differs by 1.4e-7: the case's own sensitivity, with the code
     this test was written for as with the session's. So, as for HHT's short piece
     (test_fastdirect), the records must agree within ten times what that perturbed Python
-    run differs by (and never more than 1e-7 where that is smaller: the bound before), and stay
+    run differs by (or within the 1e-7 the test had before, where that is larger), and stay
     below the wrong term's 1e-6; the counters but the dropper iterations, and the contact
     flags, exactly."""
     extra = [
