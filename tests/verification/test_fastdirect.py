@@ -275,8 +275,9 @@ def test_banded_cholesky_is_lapacks(n, u):
     fac = band.banded_cholesky(ab)
     ref = sla.cholesky_banded(ab, lower=False)
     # LAPACK's pbtrf and the loops take the same operations in another order
-    assert np.max(np.abs(fac[:, : u + 1].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
-    assert np.allclose(fac[:, u + 1], 1.0 / ref[u], rtol=50 * EPS, atol=0.0)
+    assert fac.shape == (3 * n, u + 1)
+    assert np.max(np.abs(fac[:n].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
+    assert np.allclose(fac[n : 2 * n, u], 1.0 / ref[u], rtol=50 * EPS, atol=0.0)
     rng = np.random.default_rng(1)
     b = rng.standard_normal(n)
     x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
@@ -288,15 +289,15 @@ def test_banded_cholesky_is_lapacks(n, u):
 def _solve_by_columns(fac, b):
     """banded_solve's general sweeps in Python: forward by the factor's columns (oldest row
     first), backward by columns (x[j - u..j - 1] -= U[., j] x_j after each x_j)."""
-    u, n = (fac.shape[1] - 2) // 3, fac.shape[0]
+    u, n = fac.shape[1] - 1, fac.shape[0] // 3
     x = np.empty(n)
     for j in range(n):
         acc = b[j]
         for k in range(max(0, j - u), j):
             acc -= fac[j, u + k - j] * x[k]
-        x[j] = acc * fac[j, u + 1]
+        x[j] = acc * fac[n + j, u]
     for j in range(n - 1, -1, -1):
-        xj = x[j] * fac[j, u + 1]
+        xj = x[j] * fac[n + j, u]
         x[j] = xj
         for k in range(max(0, j - u), j):
             x[k] -= fac[j, u + k - j] * xj
@@ -304,9 +305,10 @@ def _solve_by_columns(fac, b):
 
 
 def _cholesky_general(ab):
-    """banded_cholesky's general loop in Python (LAPACK's pbtrf order, unblocked)."""
+    """banded_cholesky's general loop in Python (LAPACK's pbtrf order, unblocked): U (n, u +
+    1) as the factor's first block, and r (n,)."""
     u, n = ab.shape[0] - 1, ab.shape[1]
-    fac = np.zeros((n, u + 2))
+    fac, r = np.zeros((n, u + 1)), np.zeros(n)
     for j in range(n):
         k0 = max(0, j - u)
         for i in range(k0, j + 1):
@@ -314,11 +316,11 @@ def _cholesky_general(ab):
             for k in range(max(k0, i - u), i):
                 acc -= fac[i, u + k - i] * fac[j, u + k - j]
             if i < j:
-                fac[j, u + i - j] = acc * fac[i, u + 1]
+                fac[j, u + i - j] = acc * r[i]
             else:
                 fac[j, u] = np.sqrt(acc)
-                fac[j, u + 1] = 1.0 / fac[j, u]
-    return fac
+                r[j] = 1.0 / fac[j, u]
+    return fac, r
 
 
 def _solve_scaled(fac, b):
@@ -326,29 +328,29 @@ def _solve_scaled(fac, b):
     backward by the general loops, the others from the rows scaled by r, x_j = b_j r_j -
     sum_k (U[k, j] r_j) x_k (oldest row first), then x_j = z_j r_j - sum_d (U[j, j + d] r_j)
     x_{j + d} (d = u first)."""
-    u, n = (fac.shape[1] - 2) // 3, fac.shape[0]
+    u, n = fac.shape[1] - 1, fac.shape[0] // 3
     x = np.empty(n)
     for j in range(n):
         if j < u:
             acc = b[j]
             for k in range(j):
                 acc -= fac[j, u + k - j] * x[k]
-            x[j] = acc * fac[j, u + 1]
+            x[j] = acc * fac[n + j, u]
         else:
-            acc = b[j] * fac[j, u + 1]
+            acc = b[j] * fac[n + j, u]
             for k in range(u):
-                acc -= fac[j, u + 2 + k] * x[j - u + k]
+                acc -= fac[n + j, k] * x[j - u + k]
             x[j] = acc
     for j in range(n - 1, -1, -1):
         if j >= n - u:
             acc = x[j]
             for d in range(n - 1 - j, 0, -1):
                 acc -= fac[j + d, u - d] * x[j + d]
-            x[j] = acc * fac[j, u + 1]
+            x[j] = acc * fac[n + j, u]
         else:
-            acc = x[j] * fac[j, u + 1]
+            acc = x[j] * fac[2 * n + j, u]
             for d in range(u, 0, -1):
-                acc -= fac[j, 2 * u + 2 + u - d] * x[j + d]
+                acc -= fac[2 * n + j, u - d] * x[j + d]
             x[j] = acc
     return x
 
@@ -367,14 +369,16 @@ def test_fixed_bands_are_the_general_loops(n, u):
     order: exact equality too)."""
     ab = _random_band(n, u, seed=3 * n + u)
     fac = band.banded_cholesky(ab)
-    assert fac.shape == (n, 3 * u + 2)
-    assert np.array_equal(fac[:, : u + 2], _cholesky_general(ab))
-    r = fac[:, u + 1]
-    assert np.array_equal(fac[:, u + 2 : 2 * u + 2], fac[:, :u] * r[:, None])
+    assert fac.shape == (3 * n, u + 1)
+    U, r = _cholesky_general(ab)
+    assert np.array_equal(fac[:n], U)
+    forward, backward = fac[n : 2 * n], fac[2 * n :]
+    assert np.array_equal(forward[:, u], r) and np.array_equal(backward[:, u], r)
+    assert np.array_equal(forward[:, :u], U[:, :u] * r[:, None])
     for d in range(1, u + 1):
         if d < n:
-            assert np.array_equal(fac[: n - d, 3 * u + 2 - d], fac[d:, u - d] * r[: n - d])
-        assert not fac[max(n - d, 0) :, 3 * u + 2 - d].any()
+            assert np.array_equal(backward[: n - d, u - d], U[d:, u - d] * r[: n - d])
+        assert not backward[max(n - d, 0) :, u - d].any()
     b = np.random.default_rng(n).standard_normal(n)
     expected = _solve_by_columns(fac, b) if n <= 2 * u else _solve_scaled(fac, b)
     assert np.array_equal(band.banded_solve(fac, b), expected)
@@ -413,9 +417,9 @@ def _band_mv2_called(aa, x, ab, y):
 # n below, at and above the product's block of 512 entries, and not a multiple of it
 @pytest.mark.parametrize(("n", "u"), [(7, 3), (300, 5), (512, 5), (1300, 5), (1100, 3), (40, 0)])
 def test_two_band_products_summed_are_the_products_summed(n, u):
-    """A x + B y block by block (integrator._hht_rayleigh's load) is the two products summed
-    entry by entry: each entry (A x)_i + (B y)_i with each product's terms in _band_mv's order,
-    so the same bits (exact equality; no fused multiply-adds in either)."""
+    """A x + B y (integrator._hht_rayleigh's load) is the two products summed entry by entry:
+    each entry (A x)_i + (B y)_i with each product's terms in _band_mv's order, so the same
+    bits (exact equality; no fused multiply-adds in either)."""
     rng = np.random.default_rng(n + u)
     aa, ab = _random_band(n, u, seed=n), _random_band(n, u, seed=n + 1)
     x, y = rng.standard_normal(n), rng.standard_normal(n)
@@ -440,7 +444,7 @@ def test_banded_kernels_on_the_fe_step_matrix():
     assert 1 <= u <= 8
     fac = band.banded_cholesky(ab)
     ref = sla.cholesky_banded(ab, lower=False)
-    assert np.max(np.abs(fac[:, : u + 1].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
+    assert np.max(np.abs(fac[: ab.shape[1]].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
     b = np.random.default_rng(2).standard_normal(ab.shape[1])
     x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
     # both backward stable: they differ by the matrix' conditioning times EPS at most (measured

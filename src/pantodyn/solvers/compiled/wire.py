@@ -78,7 +78,7 @@ def _local_solve(fac, wk, M, W, arrow, slot):
     (``arrow[which]`` its border), kept in the same slots: a new element costs two solves, a
     step none, where a whole solve of n would cost one per call.
     """
-    if fac.shape[1] == 2 and arrow is None:
+    if fac.shape[1] == 1 and arrow is None:  # (a diagonal: band.banded_cholesky's (3m, 1))
         return banded_solve(fac, wk)
     rows, wire_rows, wval = W[12], M[_WIRE_ROWS], W[3]
     ukey, ucol, unext = W[13][slot], W[14][slot], W[15][slot]
