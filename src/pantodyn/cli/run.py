@@ -35,7 +35,7 @@ def _simulate(cfg, speed, args, label: str):
         if not cache_present() and jit.uncached is None:  # else jit's note says it all
             err.print(
                 "note: the first run after an install compiles the time loop (numba), "
-                "about 30-40 s, once; later runs load it"
+                "about 30-50 s (it depends on the machine), once; later runs load it"
             )
     with Progress(
         TextColumn("{task.description}"),
