@@ -27,7 +27,7 @@ import numpy as np
 import pantodyn
 from pantodyn.contact import CompatibilityContact
 from pantodyn.pantograph.lumped import lumped_pantograph
-from pantodyn.solvers.compiled import band
+from pantodyn.solvers.compiled import band, cholesky
 from pantodyn.solvers.compiled.solver import FastNewmarkSolver
 from pantodyn.solvers.structure import fe_structure
 
@@ -74,10 +74,10 @@ def main() -> None:
     abM, abK = model[0], model[2]
     n, u = abK.shape[1], abK.shape[0] - 1
     x = np.random.default_rng(1).standard_normal(n)
-    fac = band.banded_cholesky(abK + 1e6 * abM)
+    fac = cholesky.banded_cholesky(abK + 1e6 * abM)
     t_mv = best_of(lambda: band._band_mv(abK, x))
-    t_solve = best_of(lambda: band.banded_solve(fac, x))
-    t_fac = best_of(lambda: band.banded_cholesky(abK + 1e6 * abM), repeats=3, inner=3)
+    t_solve = best_of(lambda: cholesky.banded_solve(fac, x))
+    t_fac = best_of(lambda: cholesky.banded_cholesky(abK + 1e6 * abM), repeats=3, inner=3)
     solver.run_recorded(args.steps + 1)  # compile / warm
     t0 = time.perf_counter()
     solver.run_recorded(args.steps + 1)

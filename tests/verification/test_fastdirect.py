@@ -29,7 +29,7 @@ import pantodyn
 from pantodyn.linalg.banded import common_band
 from pantodyn.simulation import simulate
 from pantodyn.solvers.base import SimulationError, Solver
-from pantodyn.solvers.compiled import band, fpenv
+from pantodyn.solvers.compiled import band, cholesky, fpenv
 from pantodyn.solvers.registry import CompiledLoopUnavailable
 from tolerances import COMPILED_LOOP_RTOL, EPS
 
@@ -272,7 +272,7 @@ def _fe_band_matrices():
 )
 def test_banded_cholesky_is_lapacks(n, u):
     ab = _random_band(n, u, seed=n + u)
-    fac = band.banded_cholesky(ab)
+    fac = cholesky.banded_cholesky(ab)
     ref = sla.cholesky_banded(ab, lower=False)
     # LAPACK's pbtrf and the loops take the same operations in another order
     assert fac.shape == (3 * n, u + 1)
@@ -280,7 +280,7 @@ def test_banded_cholesky_is_lapacks(n, u):
     assert np.allclose(fac[n : 2 * n, u], 1.0 / ref[u], rtol=50 * EPS, atol=0.0)
     rng = np.random.default_rng(1)
     b = rng.standard_normal(n)
-    x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
+    x, x_ref = cholesky.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
     assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
     A = _dense_of_band(ab)
     assert np.max(np.abs(band._band_mv(ab, b) - A @ b)) <= 1e3 * EPS * np.max(np.abs(A @ b))
@@ -368,7 +368,7 @@ def test_fixed_bands_are_the_general_loops(n, u):
     where it takes them (n <= 2u), else _solve_scaled's (the same operations in the same
     order: exact equality too)."""
     ab = _random_band(n, u, seed=3 * n + u)
-    fac = band.banded_cholesky(ab)
+    fac = cholesky.banded_cholesky(ab)
     assert fac.shape == (3 * n, u + 1)
     U, r = _cholesky_general(ab)
     assert np.array_equal(fac[:n], U)
@@ -381,7 +381,7 @@ def test_fixed_bands_are_the_general_loops(n, u):
         assert not backward[max(n - d, 0) :, u - d].any()
     b = np.random.default_rng(n).standard_normal(n)
     expected = _solve_by_columns(fac, b) if n <= 2 * u else _solve_scaled(fac, b)
-    assert np.array_equal(band.banded_solve(fac, b), expected)
+    assert np.array_equal(cholesky.banded_solve(fac, b), expected)
 
 
 def _band_mv_by_passes(ab, x):
@@ -442,11 +442,11 @@ def test_banded_kernels_on_the_fe_step_matrix():
     ab, (K, M) = _fe_band_matrices()
     u = ab.shape[0] - 1
     assert 1 <= u <= 8
-    fac = band.banded_cholesky(ab)
+    fac = cholesky.banded_cholesky(ab)
     ref = sla.cholesky_banded(ab, lower=False)
     assert np.max(np.abs(fac[: ab.shape[1]].T - ref)) <= 50 * EPS * np.max(np.abs(ref))
     b = np.random.default_rng(2).standard_normal(ab.shape[1])
-    x, x_ref = band.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
+    x, x_ref = cholesky.banded_solve(fac, b), sla.cho_solve_banded((ref, False), b)
     # both backward stable: they differ by the matrix' conditioning times EPS at most (measured
     # 4.5e-16 relative: this matrix is well conditioned, a0 M dominating)
     assert np.max(np.abs(x - x_ref)) <= 1e3 * EPS * np.max(np.abs(x_ref))
@@ -463,9 +463,9 @@ def test_a_diagonal_band_is_the_elementwise_solve():
     """u = 0 (a diagonal modal matrix): factor and solve are 1/d and b/d to the last bit, as
     the modal loop always computed them."""
     d = np.random.default_rng(3).uniform(1.0, 2.0, 30)
-    fac = band.banded_cholesky(d[None, :])
+    fac = cholesky.banded_cholesky(d[None, :])
     b = np.random.default_rng(4).standard_normal(30)
-    assert np.array_equal(band.banded_solve(fac, b), b * (1.0 / d))
+    assert np.array_equal(cholesky.banded_solve(fac, b), b * (1.0 / d))
     assert np.array_equal(band._band_mv(d[None, :], b), d * b)
     A = sp.diags(d).tocsr()
     assert np.array_equal(A @ b, band._band_mv(d[None, :], b))

@@ -18,9 +18,9 @@ complement on the interface is
 .. math:: S = F - E^T D^{-1} E = L L^T,
 
 and ``A^-1 b`` is ``x_q = D^-1 (b_q - E x_b)`` with :math:`S x_b = b_b - E^T D^{-1} b_q`. The
-factor is :func:`~.band.banded_cholesky`'s form for the diagonal (``fac`` (n, 2): sqrt(D),
-1/D; the interface rows unused) and ``fbd = (Gt, spans, L)``, Gt the step matrix'
-border. A product or a solve costs
+factor is the diagonal's, ``fac`` (n, 2): sqrt(D), 1/D (the interface rows unused; the form
+:func:`~.cholesky.banded_cholesky` had before it held its blocks of n rows) and ``fbd = (Gt,
+spans, L)``, Gt the step matrix' border. A product or a solve costs
 O((w + 1) nq + nb^2) operations: each span's coordinates read only their span's interface.
 
 The loop takes one marker, ``arrow``: None for the FE structure and a diagonal modal basis
@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _REDUCE, _band_mv, _band_mv2, _dot, banded_solve
+from .band import _REDUCE, _band_mv, _band_mv2, _dot
+from .cholesky import banded_solve
 from .jit import entry, inlined, kernel, reduction_kernel
 
 #: indices in the marker tuple ``arrow``
@@ -85,7 +86,7 @@ def _bordered_mv(ab, bd, x):
 @entry
 def bordered_factor(abK, abM, abC, bdK, bdM, bdC, a0, a1):
     """Factor (``fac``, ``fbd``) of K + a0 M + a1 C, each bordered-diagonal (module docstring):
-    the diagonal's :func:`~.band.banded_cholesky` form and (Gt, spans, L), Gt the sum's border
+    the diagonal's (n, 2) form (module docstring) and (Gt, spans, L), Gt the sum's border
     and L the lower Cholesky factor of the interface's Schur complement. A non-positive pivot
     gives NaN (the solution is then non-finite, which the loop reports)."""
     EK, FK = bdK[0], bdK[2]
@@ -201,7 +202,7 @@ def _mv2(aM, x, aK, y, arrow):
 
 @inlined
 def _solve(fac, b, arrow, fbd):
-    """A^-1 b for a factor from :func:`~.band.banded_cholesky` (``arrow`` None) or from
+    """A^-1 b for a factor from :func:`~.cholesky.banded_cholesky` (``arrow`` None) or from
     :func:`bordered_factor` (its border ``fbd``)."""
     if arrow is None:
         return banded_solve(fac, b)

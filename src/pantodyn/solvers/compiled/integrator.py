@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _small_inv, _small_mv, banded_cholesky_of_sum
+from .band import _small_inv, _small_mv
 from .bordered import _BC, _BK, _BM, _FBREG, _mv2, bordered_factor
+from .cholesky import banded_cholesky_of_sum
 from .droppers import _row_dot, _row_sub
 from .jit import inlined, kernel
 from .layout import (

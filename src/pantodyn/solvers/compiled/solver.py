@@ -13,8 +13,8 @@ from ...linalg.banded import common_band
 from ..base import SimulationError, State
 from ..newmark import NewmarkSolver
 from ..structure import basis_rows
-from .band import banded_cholesky
 from .bordered import bordered_factor
+from .cholesky import banded_cholesky
 from .fpenv import flushed_subnormals
 from .layout import (
     _DRIFT,

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .band import _copy, _dot, _search_right, banded_solve
+from .band import _copy, _dot, _search_right
 from .bordered import _FBM, _FBREG, _bordered_solve
+from .cholesky import banded_solve
 from .jit import inlined, kernel
 from .layout import _NODE_X, _UNITS_MASS, _WIRE_IDX, _WIRE_ROWS, _WIRE_STATIC
 
@@ -78,7 +79,7 @@ def _local_solve(fac, wk, M, W, arrow, slot):
     (``arrow[which]`` its border), kept in the same slots: a new element costs two solves, a
     step none, where a whole solve of n would cost one per call.
     """
-    if fac.shape[1] == 1 and arrow is None:  # (a diagonal: band.banded_cholesky's (3m, 1))
+    if fac.shape[1] == 1 and arrow is None:  # (a diagonal: cholesky.banded_cholesky's (3m, 1))
         return banded_solve(fac, wk)
     rows, wire_rows, wval = W[12], M[_WIRE_ROWS], W[3]
     ukey, ucol, unext = W[13][slot], W[14][slot], W[15][slot]
